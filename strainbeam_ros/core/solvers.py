@@ -177,8 +177,12 @@ def initial(system: BeamSystem, case: Case) -> ga.State:
 def trajectory(system: BeamSystem, state: ga.State, dt: float, n_steps: int,
                params: ga.AlphaParams) -> Iterator[tuple[ga.State, ga.StepInfo]]:
     """Generator over steps; raises integrators.ConvergenceError where it stops."""
+    from .aero.partitioned import PartitionedSystem, step_inputs
+
+    partitioned = isinstance(system, PartitionedSystem)
     for _ in range(n_steps):
-        state, info = ga.step(system, state, dt, params)
+        inputs = step_inputs(None, state.index + 1, dt) if partitioned else None
+        state, info = ga.step(system, state, dt, params, inputs)
         yield state, info
 
 

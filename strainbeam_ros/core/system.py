@@ -46,6 +46,10 @@ class Evaluation:
     M: np.ndarray | None = None  # (nq + n_body) structural generalized mass, formed only when asked for
     aero: object = None  # the aerodynamic model's evaluation at this state, if any
     force_scale: float = 0.0  # size of the forces in balance (elastic, external): the residual's yardstick
+    h_acc0: np.ndarray | None = None  # h accelerations (relative to B, no gravity) at zero x
+    beta: np.ndarray | None = None  # body velocities of this state
+    C_BG: np.ndarray | None = None
+    t: float = 0.0
 
     def h_accelerations(self, x: np.ndarray) -> np.ndarray:
         """The part of the h accelerations (12 Nn,) that is linear in x: J_he T q_ddot + J_hb beta_dot."""
@@ -171,7 +175,8 @@ class BeamSystem:
         M = self.mass_matrix(k) if with_mass else None
         scale = float(np.linalg.norm(self.project(asm.K @ (eps - asm.eps0))) + np.linalg.norm(self.project(R_F))
                       + np.linalg.norm(R_B))
-        return Evaluation(system=self, f=f, kin=k, eps=eps, eps_dot=eps_dot, M=M, aero=aev, force_scale=scale)
+        return Evaluation(system=self, f=f, kin=k, eps=eps, eps_dot=eps_dot, M=M, aero=aev, force_scale=scale,
+                          h_acc0=acc0 if dynamic else None, beta=beta, C_BG=C_BG, t=t)
 
     def iteration_matrix(self, ev: Evaluation, gp: float, bp: float) -> np.ndarray:
         """Approximate d r / d x for the sub-iterations when q = q(x) with dq/dx = bp and

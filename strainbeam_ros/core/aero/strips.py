@@ -29,6 +29,18 @@ from ..model import Aero
 
 
 @dataclass(frozen=True)
+class StripMotion:
+    """Per-strip kinematics resolved in B (n_strips rows): frame (columns w_x, w_y, w_z), reference-axis
+    point, its velocity and acceleration, angular velocity and acceleration (inertial, body motion included)."""
+    R: np.ndarray  # (n, 3, 3)
+    p: np.ndarray  # (n, 3) m
+    v: np.ndarray  # (n, 3) m/s
+    omega: np.ndarray  # (n, 3) rad/s
+    acc: np.ndarray  # (n, 3) m/s^2
+    omega_dot: np.ndarray  # (n, 3) rad/s^2
+
+
+@dataclass(frozen=True)
 class AeroEvaluation:
     node_forces: np.ndarray  # (Nn, 3) in B, N (zero-acceleration part)
     node_moments: np.ndarray  # (Nn, 3) in B, N m
@@ -44,6 +56,8 @@ class AeroEvaluation:
     alpha: np.ndarray  # local angle of attack atan2(-z_dot, y_dot), rad
     lam0: np.ndarray
     lift: np.ndarray  # per unit span, reference axis (zero-acceleration part)
+    strip_forces: np.ndarray  # (n_strips, 3) per unit span, in B, N/m (before lumping on the nodes)
+    strip_moments: np.ndarray  # (n_strips, 3) per unit span, in B, N m/m
 
 
 class AeroModel:
@@ -125,30 +139,44 @@ class AeroModel:
             Vdot = Vdot + wr[:, None] * up[None, :]
         return V, Vdot
 
+    def strip_motion(self, k: stc.Kinematics, beta, acc=None, dynamic: bool = True) -> StripMotion:
+        """The strips' kinematics in B from the beam's: `acc` (12 Nn,) are h accelerations (relative to B),
+        None for zero.  This is all the aerodynamics needs of the structure (and all the solver sends a
+        separate aero node)."""
+        i = self.strip_node
+        G = k.G[i]
+        R = G[:, 0:3, 0:3]
+        p = G[:, 0:3, 3]
+        n = self.n_strips
+        v, om, a, omd = (np.zeros((n, 3)) for _ in range(4))
+        if dynamic and k.h_dot_rel is not None:
+            hd = k.h_dot_rel.reshape(-1, 4, 3)[i]
+            v = hd[:, 0]
+            om = kin.angular_rate(R, hd[:, 1:4])
+            if acc is not None:
+                ha = acc.reshape(-1, 4, 3)[i]
+                a = ha[:, 0]
+                omd = kin.angular_rate(R, ha[:, 1:4])
+        beta = np.asarray(beta, float)
+        if len(beta):
+            v = v + beta[0:3] + np.cross(beta[3:6], p)
+            om = om + beta[3:6]
+        return StripMotion(R=R, p=p, v=v, omega=om, acc=a, omega_dot=omd)
+
     def evaluate(self, k: stc.Kinematics, beta, lam, t, C_BG, acc0=None, dynamic=True,
                  deflections: dict | None = None) -> AeroEvaluation:
         """Loads and inflow residual at zero accelerations.  `deflections` maps control-surface names
         to (delta, delta_dot) in rad, rad/s (clipped to the surface's limits); missing ones keep the
         case's deflection."""
-        i = self.strip_node
-        G = k.G[i]
-        w_x, w_y, w_z = G[:, 0:3, 0], G[:, 0:3, 1], G[:, 0:3, 2]
-        p = G[:, 0:3, 3]
-        v = np.zeros((self.n_strips, 3))
-        om = np.zeros((self.n_strips, 3))
-        acc = np.zeros((self.n_strips, 3))
-        omd = np.zeros((self.n_strips, 3))
-        if dynamic and k.h_dot_rel is not None:
-            hd = k.h_dot_rel.reshape(-1, 4, 3)[i]
-            v = hd[:, 0]
-            om = kin.angular_rate(G[:, 0:3, 0:3], hd[:, 1:4])
-            if acc0 is not None:
-                ha = acc0.reshape(-1, 4, 3)[i]
-                acc = ha[:, 0]
-                omd = kin.angular_rate(G[:, 0:3, 0:3], ha[:, 1:4])
-        if len(beta):
-            v = v + beta[0:3] + np.cross(beta[3:6], p)
-            om = om + beta[3:6]
+        return self.loads(self.strip_motion(k, beta, acc0, dynamic), lam, t, C_BG, deflections)
+
+    def loads(self, m: StripMotion, lam, t, C_BG, deflections: dict | None = None) -> AeroEvaluation:
+        """Eq. 13-16 per strip for a given strip motion and inflow state.  With the motion's full
+        accelerations the loads include the apparent mass and `inflow_residual` is Eq. 14 without
+        its A lambda_dot term; with zero accelerations they are the parts the monolithic step
+        completes with `linear_terms`."""
+        w_x, w_y, w_z = m.R[:, :, 0], m.R[:, :, 1], m.R[:, :, 2]
+        p, v, om, acc, omd = m.p, m.v, m.omega, m.acc, m.omega_dot
         V_air, V_air_dot = self.air_velocity_B(C_BG, t, p)
         v_rel = v - V_air
         ydot = np.einsum("ki,ki->k", v_rel, w_y)
@@ -183,7 +211,7 @@ class AeroModel:
         M = (sf * m_ra)[:, None] * w_x
         r_lam = ((ydot / b)[:, None] * lam - wdot[:, None] * self.c_vec[None, :]).reshape(-1)
         return AeroEvaluation(self._lump(F), self._lump(M), r_lam, w_y, w_z, w_x, a1_y, a1_z, ydot, zdot,
-                              np.arctan2(-zdot, ydot), lam0, l_ra)
+                              np.arctan2(-zdot, ydot), lam0, l_ra, F, M)
 
     def linear_terms(self, aev: AeroEvaluation, k: stc.Kinematics, h_acc: np.ndarray, lam_dot: np.ndarray):
         """Loads and inflow-equation terms linear in the accelerations x: apparent mass of Eq. 13 and

@@ -98,6 +98,8 @@ def _solve_accel(system: BeamSystem, q, qd, u, pose, t):
     r0 = ev.residual(np.zeros(n))
     Jr = np.column_stack([ev.residual(e) - r0 for e in np.eye(n)])
     x = np.linalg.solve(Jr, -r0)
+    # the equations are evaluated last at the solution: a partitioned aero side keeps that state
+    ev.residual(x)
     return x, ev
 
 
