@@ -90,6 +90,24 @@ build_interfaces() {
 }
 # --------------------------------------------------------------------------
 
+# --------------------------------------------------------------------------
+# System packages: rerun's headless screenshots render with Vulkan on the CPU
+# (lavapipe, Debian's mesa-vulkan-drivers; shared/notes/rerun.md). Installed
+# with apt when missing and we are root; otherwise a warning (the screenshot
+# tests then say what is missing).
+# --------------------------------------------------------------------------
+ensure_system_packages() {
+    dpkg -s mesa-vulkan-drivers >/dev/null 2>&1 && return 0
+    if [[ "$(id -u)" == 0 ]] && command -v apt-get >/dev/null 2>&1; then
+        log "installing mesa-vulkan-drivers (apt, for headless rerun screenshots)"
+        { apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+            mesa-vulkan-drivers; } >&2 || log "WARNING: apt-get install mesa-vulkan-drivers failed"
+    else
+        log "WARNING: mesa-vulkan-drivers is not installed (needed for headless rerun screenshots)"
+    fi
+}
+ensure_system_packages
+
 WANT="$(compute_stamp)"
 if is_fresh; then
     exit 0
