@@ -121,7 +121,17 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--modes", type=_count(0), default=None, metavar="K",
                     help="modal structure with the first K modes of the case's kinds (0: full FEM)")
     _add_launch(sub)
+    from . import commands
+    for mod in commands.modules():
+        before = set(sub.choices)
+        mod.add_parser(sub)
+        for name in set(sub.choices) - before:
+            EXTENSION_COMMANDS[name] = mod.run
+    sub.metavar = "{" + ",".join(sub.choices) + "}"
     return p
+
+
+EXTENSION_COMMANDS: dict = {}  # sub-command -> run(args), from strainbeam_ros/commands/
 
 
 def _add_launch(sub):
@@ -424,6 +434,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as e:  # --help
         return int(e.code or 0) if not isinstance(e.code, str) else _error(e.code, EXIT_CONFIG)
 
+    from .commands import CommandError
     from .config import ConfigError
     from .core.integrators import ConvergenceError
     from .core.solvers import SolverError
@@ -432,7 +443,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings():
             if not sys.warnoptions:  # numerical warnings of a diverging run would break the one-line rule
                 warnings.simplefilter("ignore", RuntimeWarning)
-            return COMMANDS[args.command](args)
+            return (COMMANDS.get(args.command) or EXTENSION_COMMANDS[args.command])(args)
+    except CommandError as e:
+        return _error(str(e), EXIT_CONFIG)
     except ConfigError as e:
         return _error(str(e), EXIT_CONFIG)
     except (UsageError, OutputError) as e:

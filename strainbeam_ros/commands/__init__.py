@@ -1,0 +1,22 @@
+"""Sub-commands of `strainbeam` that live in their own modules (bag, replay, view, plot, ...).
+
+Each module here defines
+    add_parser(sub)   add its sub-parser(s) to the `strainbeam` sub-parsers
+    run(args) -> int  do the work (exit code)
+and raises CommandError for a failure the user can fix (one line, exit 2); cli.py finds
+the modules, so adding a command does not touch cli.py.
+"""
+from __future__ import annotations
+
+import importlib
+import pkgutil
+
+
+class CommandError(Exception):
+    """A bad input or an unusable file: printed as one line, exit code 2."""
+
+
+def modules():
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        if not info.name.startswith("_"):
+            yield importlib.import_module(f"{__name__}.{info.name}")
