@@ -59,8 +59,11 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AeroState.msg"
   "msg/ExternalLoad.msg"
   "msg/ExternalLoadArray.msg"
+  "msg/StripMotion.msg"
+  "msg/StripLoads.msg"
   "srv/StepN.srv"
   "srv/SetRate.srv"
+  "srv/Seek.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 strainbeam_filter_bogus_include_dirs()
