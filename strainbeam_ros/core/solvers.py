@@ -38,7 +38,7 @@ class StaticResult:
 
 
 def static(system: BeamSystem, settings: StaticSettings = StaticSettings(), t: float = 0.0,
-           q0: np.ndarray | None = None) -> StaticResult:
+           q0: np.ndarray | None = None, inputs: dict | None = None) -> StaticResult:
     """Nonlinear static equilibrium K (eps - eps0) = R(eps) by Newton with load stepping.
 
     The stiffness is constant (paper II.G); the only configuration dependence is the
@@ -59,7 +59,8 @@ def static(system: BeamSystem, settings: StaticSettings = StaticSettings(), t: f
     res = 0.0
 
     def resid(qq, lam):
-        return system.evaluate(qq, zero, u, pose, t, load_scale=lam, with_mass=False, dynamic=False).f[:nq]
+        return system.evaluate(qq, zero, u, pose, t, load_scale=lam, with_mass=False, dynamic=False,
+                               inputs=inputs).f[:nq]
 
     for ls in range(1, settings.load_steps + 1):
         lam = ls / settings.load_steps

@@ -320,3 +320,36 @@ def node_loads_generalized(k: Kinematics, F: np.ndarray, M: np.ndarray) -> tuple
             Q[sl] += cs.generalized(np.concatenate([M[nodes], np.zeros_like(M[nodes])], axis=1))
         QB[3:6] += M.sum(axis=0)
     return Q, QB
+
+
+@dataclass(frozen=True)
+class AppliedLoad:
+    """A load commanded at run time (e.g. from the loads/external topic) at arc length s of a member.
+    Dead: force/moment in G; follower: in the local frame w at s (rotates with the beam)."""
+    member: int
+    s: float
+    force: tuple = (0.0, 0.0, 0.0)
+    moment: tuple = (0.0, 0.0, 0.0)
+    follower: bool = False
+
+
+def applied_node_loads(asm: Assembly, k: Kinematics, C_BG: np.ndarray, loads) -> tuple[np.ndarray, np.ndarray]:
+    """Nodal forces and moments (Nn, 3) in B of point loads at arbitrary s: shared between the two
+    nodes around s with the linear weights h is interpolated with (the consistent load vector of the
+    mass model), so a load moving along the span does work continuously."""
+    Nn = asm.n_nodes
+    F = np.zeros((Nn, 3))
+    M = np.zeros((Nn, 3))
+    for ld in loads:
+        ch = asm.chains[ld.member]
+        half = 0.5 * ch.ds
+        x = min(max(ld.s / half, 0.0), ch.n_nodes - 1.0)
+        a = min(int(np.floor(x)), ch.n_nodes - 2)
+        wb = x - a
+        for node, w in ((asm.node_offsets[ld.member] + a, 1.0 - wb), (asm.node_offsets[ld.member] + a + 1, wb)):
+            if w == 0.0:
+                continue
+            R = k.G[node, 0:3, 0:3] if ld.follower else C_BG
+            F[node] += w * (R @ np.asarray(ld.force, float))
+            M[node] += w * (R @ np.asarray(ld.moment, float))
+    return F, M

@@ -138,7 +138,8 @@ class BeamSystem:
 
     def evaluate(self, q, qd, u, pose: Pose, t: float, load_scale: float = 1.0,
                  with_mass: bool = True, dynamic: bool = True, inputs: dict | None = None) -> Evaluation:
-        """`inputs` carries what can change at every step: {"deflections": {surface: (delta, delta_dot)}}."""
+        """`inputs` carries what can change at every step: {"deflections": {surface: (delta, delta_dot)},
+        "applied_loads": [structure.AppliedLoad, ...]}."""
         asm = self.asm
         u = np.asarray(u, float)
         beta = u[:self.n_body]
@@ -159,6 +160,12 @@ class BeamSystem:
         a0 = acc0 - stc.gravity_stack(Nn, g_B)
         R_F, R_B = stc.external_loads(asm, k, t, C_BG, None, scale=load_scale)
         QF, QB = k.generalized(asm.M_h @ a0)
+        applied = None if inputs is None else inputs.get("applied_loads")
+        if applied:
+            Fx, Mx = stc.applied_node_loads(asm, k, C_BG, applied)
+            QFx, QBx = stc.node_loads_generalized(k, load_scale * Fx, load_scale * Mx)
+            R_F = R_F + QFx
+            R_B = R_B + QBx
         r_lam = np.zeros(0)
         aev = None
         if self.aero is not None:
