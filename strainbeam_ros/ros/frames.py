@@ -57,3 +57,13 @@ def sim_time(t: float) -> tuple[int, int]:
     """Simulated seconds -> (sec, nanosec) from integer nanoseconds (no float drift in stamps)."""
     ns = int(round(t * 1e9))
     return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def vector_from_ros(v: np.ndarray) -> np.ndarray:
+    """Inverse of vector_to_ros (exact: the map only permutes and negates components)."""
+    return np.asarray(v, float) @ R_ROS_PAPER
+
+
+def rotation_from_ros(R: np.ndarray) -> np.ndarray:
+    """Inverse of rotation_to_ros (exact)."""
+    return R_ROS_PAPER.T @ np.asarray(R, float) @ R_ROS_PAPER

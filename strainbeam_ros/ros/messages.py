@@ -5,6 +5,7 @@ vector is converted to REP-103 axes by frames.py.  Tested on its own (tests/ros/
 """
 from __future__ import annotations
 
+import array
 import math
 
 import numpy as np
@@ -123,3 +124,83 @@ def diagnostics(t: float, node_name: str, values: dict, level: int = 0, message:
     st = DiagnosticStatus(level=bytes([level]), name=node_name, message=message, hardware_id="strainbeam",
                           values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
     return DiagnosticArray(header=header(t, ""), status=[st])
+
+
+# ---- coupling protocol solver <-> aero node (core.aero.partitioned) ----
+
+def _f64(x) -> array.array:
+    """numpy -> the array.array('d') a float64[] field holds (bulk copy, no per-element Python floats)."""
+    a = array.array("d")
+    a.frombytes(np.ascontiguousarray(x, dtype=float).tobytes())
+    return a
+
+
+def _vec3(field) -> np.ndarray:
+    return np.frombuffer(field, dtype=float).reshape(-1, 3)
+
+
+def strip_motion(req, sequence: int, frame_id: str):
+    """core LoadRequest -> strainbeam_msgs/StripMotion (REP-103 axes of the body frame)."""
+    from strainbeam_msgs.msg import StripMotion
+
+    m = req.motion
+    defl = req.deflections or {}
+    msg = StripMotion(header=header(req.t, frame_id), kind=int(req.kind), sequence=int(sequence),
+                      step=int(req.step), time=float(req.t), dt=float(req.dt))
+    msg.rotation = _f64(frames.rotation_to_ros(m.R).reshape(-1))
+    msg.position = _f64(frames.vector_to_ros(m.p))
+    msg.velocity = _f64(frames.vector_to_ros(m.v))
+    msg.acceleration = _f64(frames.vector_to_ros(m.acc))
+    msg.angular_velocity = _f64(frames.vector_to_ros(m.omega))
+    msg.angular_acceleration = _f64(frames.vector_to_ros(m.omega_dot))
+    msg.body_attitude = np.ascontiguousarray(frames.rotation_to_ros(req.C_BG).reshape(-1), dtype=float)
+    msg.surface_names = list(defl)
+    msg.deflections = _f64([d for d, _ in defl.values()])
+    msg.deflection_rates = _f64([r for _, r in defl.values()])
+    return msg
+
+
+def load_request(msg):
+    """strainbeam_msgs/StripMotion -> core LoadRequest (exact inverse of strip_motion)."""
+    from ..core.aero.partitioned import LoadRequest
+    from ..core.aero.strips import StripMotion
+
+    R = frames.rotation_from_ros(np.frombuffer(msg.rotation, dtype=float).reshape(-1, 3, 3))
+    motion = StripMotion(R=R, p=frames.vector_from_ros(_vec3(msg.position)),
+                         v=frames.vector_from_ros(_vec3(msg.velocity)),
+                         omega=frames.vector_from_ros(_vec3(msg.angular_velocity)),
+                         acc=frames.vector_from_ros(_vec3(msg.acceleration)),
+                         omega_dot=frames.vector_from_ros(_vec3(msg.angular_acceleration)))
+    defl = {n: (float(d), float(r)) for n, d, r in zip(msg.surface_names, msg.deflections, msg.deflection_rates)}
+    C_BG = frames.rotation_from_ros(np.asarray(msg.body_attitude, float).reshape(3, 3))
+    return LoadRequest(int(msg.kind), int(msg.step), float(msg.time), float(msg.dt), motion, C_BG, defl or None)
+
+
+def strip_loads(t: float, sequence: int, step: int, loads=None, error: str = "", frame_id: str = ""):
+    """core StripLoads (or an error) -> strainbeam_msgs/StripLoads."""
+    from strainbeam_msgs.msg import StripLoads
+
+    msg = StripLoads(header=header(t, frame_id), sequence=int(sequence), step=int(step), ok=loads is not None,
+                     error=error)
+    if loads is not None:
+        msg.force = _f64(frames.vector_to_ros(loads.force))
+        msg.moment = _f64(frames.vector_to_ros(loads.moment))
+    return msg
+
+
+def loads_from_msg(msg):
+    from ..core.aero.partitioned import StripLoads
+
+    return StripLoads(force=frames.vector_from_ros(_vec3(msg.force)), moment=frames.vector_from_ros(_vec3(msg.moment)))
+
+
+def aero_state(t: float, member: str, strip_s, inflow, states_per_strip: int, aev, speed: float):
+    """strainbeam_msgs/AeroState of one lifting member from an AeroEvaluation (per-strip values)."""
+    from strainbeam_msgs.msg import AeroState
+
+    drag = np.einsum("ki,ki->k", aev.strip_forces, aev.a1_y)
+    lift = np.einsum("ki,ki->k", aev.strip_forces, aev.a1_z)
+    moment = np.einsum("ki,ki->k", aev.strip_moments, aev.w_x)
+    return AeroState(header=header(t, member), inflow=_f64(inflow), states_per_strip=int(states_per_strip),
+                     strip_positions=_f64(strip_s), angle_of_attack=_f64(aev.alpha), lift=_f64(lift),
+                     moment=_f64(moment), drag=_f64(drag), freestream_speed=float(speed))

@@ -1,0 +1,128 @@
+"""Aero node: owns the Peters inflow states and answers the solver's strip motions with loads.
+
+A thin adapter over core.aero.partitioned.InflowServer (the coupling scheme is documented
+there and in docs/coupling.md).  Topics (relative names):
+  aero/motion  strainbeam_msgs/StripMotion  (subscribed) one per solver sub-iterate
+  aero/loads   strainbeam_msgs/StripLoads   the answer, same sequence number
+  aero/state   strainbeam_msgs/AeroState    inflow, angle of attack, lift, moment, drag per strip,
+                                            one per lifting member at every committed step
+A request the server cannot answer (a step with no state to advance from) is answered with
+ok = false and the reason; the solver stops with that error.
+Parameters (PARAMETERS, with their defaults): the same `case` and `overrides` as the solver node.
+"""
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+import rclpy.executors
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+
+from ..config import ConfigError, load_case, resolve_case_path
+from ..core import structure as stc
+from ..core.aero import partitioned as pt
+from ..core.aero.strips import AeroModel
+from ..core.integrators import generalized_alpha as ga
+from . import frames, messages
+
+PARAMETERS = {
+    "case": "hale_wing_aero",
+    "overrides": [""],
+    "frame_prefix": "",
+}
+
+# the protocol is lock-step: nothing may be dropped, and a reply is matched by sequence
+COUPLING_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+
+
+class AeroNode(Node):
+    def __init__(self, **overrides):
+        super().__init__("strainbeam_aero")
+        for name, default in PARAMETERS.items():
+            self.declare_parameter(name, overrides.get(name, default))
+        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self.case = load_case(resolve_case_path(p["case"]), [o for o in p["overrides"] if o])
+        if self.case.aero is None:
+            raise ConfigError(f"{p['case']}: aero: the case has no aero section (nothing for an aero node to do)")
+        asm = stc.assemble(self.case)
+        self.model = AeroModel(asm, self.case.aero)
+        tr = self.case.transient
+        self.server = pt.InflowServer(self.model, ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance))
+        self.members = [asm.structure.members[m].name for m in self.case.aero.members]
+        self.body = p["frame_prefix"] + frames.BODY_FRAME
+        self.pub_loads = self.create_publisher(messages_type("StripLoads"), "aero/loads", COUPLING_QOS)
+        self.pub_state = self.create_publisher(messages_type("AeroState"), "aero/state", 10)
+        self.create_subscription(messages_type("StripMotion"), "aero/motion", self._on_motion, COUPLING_QOS)
+        self.answered = 0
+        self._published_step = None
+        self._committed_evaluation = None
+
+    def _on_motion(self, msg):
+        req = messages.load_request(msg)
+        before = self.server.committed
+        try:
+            loads = self.server(req)
+        except pt.CouplingError as e:
+            self.get_logger().error(f"cannot answer step {req.step}: {e}")
+            self.pub_loads.publish(messages.strip_loads(req.t, msg.sequence, req.step, None, str(e), self.body))
+            return
+        self.pub_loads.publish(messages.strip_loads(req.t, msg.sequence, req.step, loads, "", self.body))
+        self.answered += 1
+        if req.kind == pt.INITIAL:
+            self._publish_state(self.server.committed, self.server.last_evaluation)
+        elif req.kind == pt.STEP and self.server.committed is not before:
+            # a new step began: the previous one is final, publish its state
+            self._publish_state(self.server.committed, self._committed_evaluation)
+        if req.kind == pt.STEP:
+            self._committed_evaluation = self.server.last_evaluation
+
+    def _publish_state(self, st, aev):
+        if st is None or aev is None or st.step == self._published_step:
+            return
+        self._published_step = st.step
+        m = self.model
+        for mi, name in zip(self.case.aero.members, self.members):
+            on = np.nonzero(m.strip_member == mi)[0]
+            lam = st.lam.reshape(m.n_strips, m.N)[on]
+            sub = _strip_subset(aev, on)
+            self.pub_state.publish(messages.aero_state(st.t, name, m.strip_s[on], lam.reshape(-1), m.N, sub,
+                                                       self.case.aero.speed))
+
+
+def _strip_subset(aev, on):
+    from dataclasses import fields, replace
+
+    per_strip = {f.name: getattr(aev, f.name)[on] for f in fields(aev)
+                 if f.name not in ("node_forces", "node_moments", "inflow_residual")}
+    return replace(aev, **per_strip)
+
+
+def messages_type(name: str):
+    import strainbeam_msgs.msg as sm
+
+    return getattr(sm, name)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    try:
+        node = AeroNode()
+    except ConfigError as e:
+        print(f"strainbeam aero_node: error: {e}", flush=True)
+        rclpy.shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+        return 0
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        return 0
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())
