@@ -24,6 +24,7 @@ from ..core.aero import partitioned as pt
 from ..core.aero.strips import AeroModel
 from ..core.integrators import generalized_alpha as ga
 from . import frames, messages
+from .messages import strip_subset
 
 PARAMETERS = {
     "case": "hale_wing_aero",
@@ -84,17 +85,9 @@ class AeroNode(Node):
         for mi, name in zip(self.case.aero.members, self.members):
             on = np.nonzero(m.strip_member == mi)[0]
             lam = st.lam.reshape(m.n_strips, m.N)[on]
-            sub = _strip_subset(aev, on)
+            sub = strip_subset(aev, on)
             self.pub_state.publish(messages.aero_state(st.t, name, m.strip_s[on], lam.reshape(-1), m.N, sub,
                                                        self.case.aero.speed))
-
-
-def _strip_subset(aev, on):
-    from dataclasses import fields, replace
-
-    per_strip = {f.name: getattr(aev, f.name)[on] for f in fields(aev)
-                 if f.name not in ("node_forces", "node_moments", "inflow_residual")}
-    return replace(aev, **per_strip)
 
 
 def messages_type(name: str):

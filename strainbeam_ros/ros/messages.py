@@ -204,3 +204,51 @@ def aero_state(t: float, member: str, strip_s, inflow, states_per_strip: int, ae
     return AeroState(header=header(t, member), inflow=_f64(inflow), states_per_strip=int(states_per_strip),
                      strip_positions=_f64(strip_s), angle_of_attack=_f64(aev.alpha), lift=_f64(lift),
                      moment=_f64(moment), drag=_f64(drag), freestream_speed=float(speed))
+
+
+def strip_subset(aev, on):
+    """The per-strip fields of an AeroEvaluation restricted to strips `on` (one member's)."""
+    from dataclasses import fields, replace
+
+    per_strip = {f.name: getattr(aev, f.name)[on] for f in fields(aev)
+                 if f.name not in ("node_forces", "node_moments", "inflow_residual")}
+    return replace(aev, **per_strip)
+
+
+def applied_loads_from_msg(msg, stations: dict) -> list:
+    """strainbeam_msgs/ExternalLoadArray -> [core.structure.AppliedLoad].  `stations` maps names to
+    (member index, s).  Dead loads are in the world frame (REP-103 axes, converted to G here);
+    follower loads in the local frame (w_x, w_y, w_z) as the message documents.  Rejects unknown
+    stations or members, s off the member, NaN/Inf."""
+    from ..core.structure import AppliedLoad
+
+    members = {}
+    for name, (mi, s) in stations.items():
+        if name.endswith("/tip"):
+            members[name[:-4]] = (mi, s)
+    out = []
+    for i, ld in enumerate(msg.loads):
+        f = np.array([ld.force.x, ld.force.y, ld.force.z], float)
+        m = np.array([ld.moment.x, ld.moment.y, ld.moment.z], float)
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(m)) and math.isfinite(ld.s)):
+            raise CommandError(f"load {i}: non-finite force, moment or s")
+        if ld.station:
+            if ld.station not in stations:
+                raise CommandError(f"load {i}: unknown station {ld.station!r} (known: {', '.join(sorted(stations))})")
+            mi, s = stations[ld.station]
+        else:
+            if ld.member:
+                if ld.member not in members:
+                    raise CommandError(f"load {i}: unknown member {ld.member!r} (known: {', '.join(members)})")
+                mi, length = members[ld.member]
+            elif len(members) == 1:
+                mi, length = next(iter(members.values()))
+            else:
+                raise CommandError(f"load {i}: name a member or a station (the structure has several members)")
+            if not 0.0 <= ld.s <= length:
+                raise CommandError(f"load {i}: s = {ld.s:g} m is off the member (0 to {length:g} m)")
+            s = float(ld.s)
+        if not ld.follower:
+            f, m = frames.vector_from_ros(f), frames.vector_from_ros(m)
+        out.append(AppliedLoad(mi, s, tuple(f), tuple(m), bool(ld.follower)))
+    return out

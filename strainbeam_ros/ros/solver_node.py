@@ -33,14 +33,16 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from diagnostic_msgs.msg import DiagnosticArray
 from std_srvs.srv import Trigger
-from strainbeam_msgs.msg import BeamState, StrainGauge, StrainGaugeArray
+from strainbeam_msgs.msg import AeroState, BeamState, ExternalLoadArray, StrainGauge, StrainGaugeArray
 from strainbeam_msgs.srv import SetRate, StepN
 
 from ..config import ConfigError, load_case, resolve_case_path
 from ..core import solvers
 from ..core import kinematics, sensors
+from ..core.aero import partitioned
 from ..core.integrators import generalized_alpha as ga
 from . import frames, messages
+from .aero_link import AeroLink
 
 # every parameter with its default, in one place
 PARAMETERS = {
@@ -54,6 +56,12 @@ PARAMETERS = {
     "about": "",  # modes about: undeformed | deformed ('' = the case's)
     "frame_prefix": "",
     "wait_for_subscribers": 0,  # hold the first step until this many subscribers see beam/poses
+    "aero_mode": "node",  # node: inflow owned by the aero node (partitioned); embedded: monolithic in-process
+    "aero_timeout": 5.0,  # s of wall time for one aero reply
+    "aero_startup_timeout": 30.0,  # s of wall time to wait for the aero node to appear
+    "lockstep_trigger": "service",  # lockstep advances on ~/step(_n) (service) or on controller commands (command)
+    "control_period": 1,  # steps per control period (lockstep_trigger = command)
+    "command_timeout": 2.0,  # s of wall time to wait for the command stamped for the period's start
 }
 
 
@@ -68,6 +76,16 @@ class SolverNode(Node):
         self.case = load_case(resolve_case_path(p["case"]), ov)
         modes = p["modes"] or None
         self.system, _, _ = solvers.build_system(self.case, modes=modes, about=p["about"] or None)
+        if p["aero_mode"] not in ("node", "embedded"):
+            raise ConfigError(f"parameter aero_mode: must be node or embedded, got {p['aero_mode']!r}")
+        if p["lockstep_trigger"] not in ("service", "command"):
+            raise ConfigError(f"parameter lockstep_trigger: must be service or command, got {p['lockstep_trigger']!r}")
+        self.embedded_aero = self.system.aero  # None without aero; the local strip geometry in node mode
+        self.link = None
+        if self.case.aero is not None and p["aero_mode"] == "node":
+            self.link = AeroLink(self.context, self.get_namespace(), p["frame_prefix"] + frames.BODY_FRAME,
+                                 p["aero_timeout"], p["aero_startup_timeout"])
+            self.system = partitioned.partition(self.system, self.link)
         tr = self.case.transient
         self.dt = tr.dt
         self.alpha = ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance)
@@ -90,12 +108,20 @@ class SolverNode(Node):
         self.create_service(StepN, "~/step_n", self._on_step_n)
         self.create_service(SetRate, "~/set_rate", self._on_set_rate)
         self.create_subscription(JointState, "control_surfaces/command", self._on_command, 10)
+        self.create_subscription(ExternalLoadArray, "loads/external", self._on_loads, 10)
+        self.pub_aero = None
+        if self.case.aero is not None and self.link is None:
+            self.pub_aero = self.create_publisher(AeroState, "aero/state", 10)
+        self.stations = _stations(self.case)
         self.create_service(Trigger, "~/pause", self._srv(lambda: setattr(self, "paused", True), "paused"))
         self.create_service(Trigger, "~/resume", self._srv(lambda: setattr(self, "paused", False), "resumed"))
         self.create_service(Trigger, "~/reset", self._srv(self.reset, "reset to the initial state"))
         self.create_service(Trigger, "~/step", self._srv(lambda: setattr(self, "pending", self.pending + 1),
                                                          "step queued"))
         self.deflections: dict = {}
+        self.applied: tuple = ()  # (start time ns, [structure.AppliedLoad]) of loads/external
+        self.last_command_ns = -1  # stamp of the latest accepted control command
+        self.command_timeouts = 0
         self.rejected = 0
         self.rate_changed = False
         self.wall_start = time.monotonic()
@@ -139,9 +165,20 @@ class SolverNode(Node):
         self._update_gauges(ev)
         self.publish(self.state, ev)
 
+    def _on_loads(self, msg):
+        try:
+            loads = messages.applied_loads_from_msg(msg, self.stations)
+        except messages.CommandError as e:
+            self.rejected += 1
+            self.get_logger().warn(f"rejected external loads: {e}", throttle_duration_sec=1.0)
+            self._diagnose(level=1, message=f"rejected external loads: {e}")
+            return
+        self.applied = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, loads)
+
     def _on_command(self, msg: JointState):
         try:
             self.deflections.update(messages.deflections_from_joint_state(msg, self.surfaces))
+            self.last_command_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         except messages.CommandError as e:
             self.rejected += 1
             self.get_logger().warn(f"rejected control command: {e}", throttle_duration_sec=1.0)
@@ -154,10 +191,12 @@ class SolverNode(Node):
     def advance(self) -> bool:
         if self.finished:
             return False
-        inputs = {"deflections": dict(self.deflections)} if self.deflections else None
+        inputs = self._inputs(self.state.t + self.dt)
+        if self.link is not None:
+            inputs = partitioned.step_inputs(inputs, self.state.index + 1, self.dt)
         try:
             self.state, info = ga.step(self.system, self.state, self.dt, self.alpha, inputs)
-        except ga.ConvergenceError as e:
+        except (ga.ConvergenceError, partitioned.CouplingError) as e:
             self.failed = str(e)
             self.get_logger().error(f"solver stopped: {e}")
             self._diagnose(level=2, message=f"solver stopped: {e}")
@@ -167,6 +206,15 @@ class SolverNode(Node):
         if self.state.index % self.params["publish_every"] == 0:
             self.publish(self.state, info.evaluation)
         return True
+
+    def _inputs(self, t_next: float) -> dict | None:
+        """What the commands set for the step ending at t_next (held over the step)."""
+        out = {}
+        if self.deflections:
+            out["deflections"] = dict(self.deflections)
+        if self.applied and self.applied[0] <= int(round(t_next * 1e9)):
+            out["applied_loads"] = self.applied[1]
+        return out or None
 
     def publish(self, s: ga.State, ev):
         if ev is None:
@@ -194,9 +242,49 @@ class SolverNode(Node):
             self.pub_gauges.publish(arr)
             for g, m in zip(self.case.gauges, each):
                 self.pub_gauge[g.name].publish(m)
+        if self.pub_aero is not None:
+            self._publish_aero(s, ev)
         self.pub_clock.publish(messages.clock(t))
         if s.index % 10 == 0:
             self._diagnose()
+
+    def _publish_aero(self, s: ga.State, ev):
+        """aero/state of the embedded model: loads at the step's accelerations (apparent mass included),
+        as the aero node publishes them in node mode."""
+        am = self.embedded_aero
+        x = np.concatenate([s.qdd, s.u_dot])
+        acc = ev.h_acc0 + ev.h_accelerations(x) if ev.h_acc0 is not None else None
+        beta = s.u[:self.system.n_body]
+        lam = s.u[self.system.n_body:]
+        inputs = self._inputs(s.t) or {}
+        aev = am.loads(am.strip_motion(ev.kin, beta, acc), lam, s.t, s.pose.C_GB.T, inputs.get("deflections"))
+        for mi in self.case.aero.members:
+            on = np.nonzero(am.strip_member == mi)[0]
+            sub = messages.strip_subset(aev, on)
+            self.pub_aero.publish(messages.aero_state(
+                s.t, self.system.asm.structure.members[mi].name, am.strip_s[on],
+                lam.reshape(am.n_strips, am.N)[on].reshape(-1), am.N, sub, self.case.aero.speed))
+
+    def advance_on_command(self):
+        """Lock-step with a controller: at the start of every control period wait for the command
+        stamped with the current sim time (the controller's answer to this state), at most
+        command_timeout wall seconds; a timeout is counted, reported, and the held command used."""
+        p = self.params
+        if self.state.index % max(int(p["control_period"]), 1) == 0:
+            need = int(round(self.state.t * 1e9))
+            deadline = time.monotonic() + p["command_timeout"]
+            while self.last_command_ns < need and rclpy.ok():
+                if time.monotonic() > deadline:
+                    self.command_timeouts += 1
+                    msg = (f"no control command stamped t = {self.state.t:.6g} s within "
+                           f"{p['command_timeout']:g} s wall; holding the last one")
+                    self.get_logger().warn(msg, throttle_duration_sec=1.0)
+                    self._diagnose(level=1, message=msg)
+                    break
+                rclpy.spin_once(self, timeout_sec=0.001)
+                if self.paused:
+                    return
+        self.advance()
 
     def _update_gauges(self, ev):
         """Advance the gauge electronics every step (filters, sampling, delay), whatever the publish rate."""
@@ -216,7 +304,26 @@ class SolverNode(Node):
             "step": self.state.index, "sim_time_s": f"{self.state.t:.6f}",
             "real_time_factor": f"{self.state.t / wall:.4f}", "solver_iterations": self.iterations,
             "relative_residual": f"{self.residual:.3e}", "rejected_commands": self.rejected,
-            "pace": self.params["pace"]}, level, message))
+            "command_timeouts": self.command_timeouts, "pace": self.params["pace"],
+            "aero_mode": "none" if self.case.aero is None else self.params["aero_mode"],
+            "aero_exchanges": 0 if self.link is None else self.link.exchanges,
+            "aero_wait_s": "0" if self.link is None else f"{self.link.wait_s:.4f}"}, level, message))
+
+
+def _stations(case) -> dict:
+    """Named stations for loads/external: '<member>/tip', '<member>/root' (plain 'tip'/'root' when
+    the structure has one member) and the case's point loads by name -> (member index, s)."""
+    out = {}
+    ms = case.structure.members
+    for i, m in enumerate(ms):
+        out[f"{m.name}/tip"] = (i, m.length)
+        out[f"{m.name}/root"] = (i, 0.0)
+        if len(ms) == 1:
+            out["tip"] = (i, m.length)
+            out["root"] = (i, 0.0)
+    for pl in case.point_loads:
+        out[pl.name] = (pl.member, pl.s)
+    return out
 
 
 def run(node: SolverNode):
@@ -233,6 +340,9 @@ def run(node: SolverNode):
         if node.paused:
             continue
         if pace == "lockstep":
+            if p["lockstep_trigger"] == "command":
+                node.advance_on_command()
+                continue
             while node.pending > 0 and not node.finished:
                 node.pending -= 1
                 node.advance()
@@ -257,6 +367,10 @@ def main(args=None):
         print(f"strainbeam solver_node: error: {e}", flush=True)
         rclpy.shutdown()
         return 2
+    except (partitioned.CouplingError, solvers.SolverError, ga.ConvergenceError) as e:
+        print(f"strainbeam solver_node: error: initial state: {e}", flush=True)
+        rclpy.shutdown()
+        return 3
     try:
         run(node)
         return 0 if node.failed is None else 3

@@ -17,7 +17,8 @@ from test_solver_node_dds import _domain, _spawn, spin_until_exit  # noqa: E402
 
 def _run_lockstep(steps, *params):
     domain = _domain()
-    proc = _spawn(domain, "case:=hale_wing_aero", "pace:=lockstep", f"duration:={steps * 0.01}", *params)
+    proc = _spawn(domain, "case:=hale_wing_aero", "pace:=lockstep", "aero_mode:=embedded", f"duration:={steps * 0.01}",
+                  *params)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     got = {"state": [], "gauges": [], "one": [], "diag": []}

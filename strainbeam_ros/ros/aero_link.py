@@ -1,0 +1,78 @@
+"""The solver's side of the coupling protocol: a load provider that asks the aero node.
+
+A callable for core.aero.partitioned.PartitionedSystem: publishes the strip motion of one
+sub-iterate on aero/motion and waits for the StripLoads with the same sequence number on
+aero/loads.  It spins its own node and executor, so no other callback of the solver node
+runs in the middle of a step.  No reply within `timeout` wall seconds is a CouplingError
+(the solver node reports it and stops stepping), never a hang.
+"""
+from __future__ import annotations
+
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+from ..core.aero.partitioned import CouplingError
+from . import messages
+from .aero_node import COUPLING_QOS
+
+
+class AeroLink:
+    def __init__(self, context, namespace: str, frame_id: str, timeout: float, startup_timeout: float):
+        from strainbeam_msgs.msg import StripLoads, StripMotion
+
+        self.node = rclpy.create_node("strainbeam_solver_aero_link", namespace=namespace or "/", context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.pub = self.node.create_publisher(StripMotion, "aero/motion", COUPLING_QOS)
+        self.node.create_subscription(StripLoads, "aero/loads", self._on_loads, COUPLING_QOS)
+        self.frame_id = frame_id
+        self.timeout = timeout
+        self.startup_timeout = startup_timeout
+        self.sequence = 0
+        self.replies: dict = {}
+        self.connected = False
+        self.exchanges = 0
+        self.wait_s = 0.0  # wall time spent waiting for replies (publish to answer)
+
+    def _on_loads(self, msg):
+        self.replies[msg.sequence] = msg
+
+    def _connect(self):
+        deadline = time.monotonic() + self.startup_timeout
+        while self.pub.get_subscription_count() == 0 or self.node.count_publishers(
+                self.node.resolve_topic_name("aero/loads")) == 0:
+            if time.monotonic() > deadline:
+                raise CouplingError(f"no aero node on {self.node.resolve_topic_name('aero/motion')} "
+                                    f"within {self.startup_timeout:g} s (start strainbeam_ros.ros.aero_node, "
+                                    f"or set aero_mode:=embedded)")
+            self.executor.spin_once(timeout_sec=0.05)
+        self.connected = True
+
+    def __call__(self, req):
+        if not self.connected:
+            self._connect()
+        self.sequence += 1
+        seq = self.sequence
+        t0 = time.monotonic()
+        self.pub.publish(messages.strip_motion(req, seq, self.frame_id))
+        deadline = t0 + self.timeout
+        while seq not in self.replies:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise CouplingError(f"no reply from the aero node within {self.timeout:g} s "
+                                    f"(request {seq}, step {req.step}, t = {req.t:.6g} s)")
+            self.executor.spin_once(timeout_sec=min(left, 0.1))
+        self.wait_s += time.monotonic() - t0
+        self.exchanges += 1
+        msg = self.replies.pop(seq)
+        for old in [k for k in self.replies if k < seq]:
+            del self.replies[old]
+        if not msg.ok:
+            raise CouplingError(f"aero node: {msg.error}")
+        return messages.loads_from_msg(msg)
+
+    def destroy(self):
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()

@@ -1,0 +1,136 @@
+"""The aero node in its own process owning the inflow (partitioned coupling) against the embedded
+(monolithic) model: static tip within 0.5 %, 25 m/s LCO amplitude and frequency within 2 %; a
+missing aero node is reported, not a hang."""
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from geometry_msgs.msg import PoseArray  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from strainbeam_msgs.msg import AeroState  # noqa: E402
+
+from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
+from strainbeam_ros.core import solvers  # noqa: E402
+
+
+def _domain():
+    return 20 + (os.getpid() * 7 + int(time.time() * 1000)) % 200
+
+
+def _env(domain):
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                ROS_PYTHON_CHECK_FIELDS="1", OPENBLAS_NUM_THREADS="1")
+
+
+def _spawn(domain, module, *params):
+    args = [sys.executable, "-m", f"strainbeam_ros.ros.{module}", "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, env=_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
+    """Run solver (+ aero) node to the end; return {stamp_ns: tip (x, y, z)} and the aero states seen."""
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    procs = []
+    try:
+        node = rclpy.create_node("probe", context=ctx)
+        qos = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+        tips, aero_states = {}, []
+        node.create_subscription(PoseArray, "beam/poses", lambda m: tips.__setitem__(
+            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
+            (m.poses[-1].position.x, m.poses[-1].position.y, m.poses[-1].position.z)), qos)
+        node.create_subscription(AeroState, "aero/state", aero_states.append, qos)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        if aero:
+            procs.append(_spawn(domain, "aero_node", "case:=hale_wing_aero"))
+        solver = _spawn(domain, "solver_node", "case:=hale_wing_aero", f"duration:={duration}",
+                        "wait_for_subscribers:=1", *solver_params)
+        procs.append(solver)
+        t_end = time.monotonic() + timeout
+        while time.monotonic() < t_end and solver.poll() is None:
+            ex.spin_once(timeout_sec=0.05)
+        for _ in range(60):
+            ex.spin_once(timeout_sec=0.02)
+        code = solver.wait(timeout=30)
+        out = solver.stdout.read()
+        return code, out, tips, aero_states
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.terminate()
+                p.wait(timeout=10)
+        rclpy.shutdown(context=ctx)
+
+
+def _embedded(duration):
+    case = load_case(resolve_case_path("hale_wing_aero"))
+    system, _, _ = solvers.build_system(case)
+    r = solvers.simulate(case, system, duration=duration, record_nodes=False)
+    assert r.error is None
+    return np.array(r.t), np.array(r.tip_position)
+
+
+def _lco(t, z):
+    """Amplitude (half peak-to-peak over the last 30 s) and frequency (mean period between upward
+    zero crossings about the mean) of a tip history."""
+    on = t >= t[-1] - 30.0
+    t, z = t[on], z[on]
+    amp = 0.5 * np.ptp(z)
+    d = z - z.mean()
+    up = np.nonzero((d[:-1] < 0) & (d[1:] >= 0))[0]
+    tc = t[up] - d[up] * (t[up + 1] - t[up]) / (d[up + 1] - d[up])
+    return amp, 1.0 / np.mean(np.diff(tc))
+
+
+def test_node_mode_static_state_and_motion_follow_the_embedded_model():
+    code, out, tips, aero_states = _run_graph(_domain(), 0.5)
+    assert code == 0, out
+    t_ref, p_ref = _embedded(0.5)
+    stamps = sorted(tips)
+    assert len(stamps) == len(t_ref)  # every step, the initial state included
+    z = np.array([tips[s][2] for s in stamps])
+    # static aeroelastic tip: within 0.5 % (the scheme gives the embedded state to the tolerance)
+    assert abs(z[0] - p_ref[0, 2]) < 0.005 * abs(p_ref[0, 2])
+    assert abs(z[0] - p_ref[0, 2]) < 1e-6 * abs(p_ref[0, 2])
+    assert np.max(np.abs(z - p_ref[:, 2])) < 1e-5
+    # the aero node published its state at every committed step, for the one lifting member
+    assert len(aero_states) >= len(t_ref) - 2
+    a = aero_states[-1]
+    assert a.header.frame_id == "wing" and len(a.lift) == 20 and len(a.inflow) == 120
+    assert 0 < np.mean(a.lift) < 20 and all(np.isfinite(a.inflow))
+
+
+def test_a_missing_aero_node_is_reported_not_a_hang():
+    t0 = time.monotonic()
+    code, out, tips, _ = _run_graph(_domain(), 0.1, "aero_startup_timeout:=2.0", aero=False, timeout=60)
+    assert code == 3
+    assert "no aero node" in out and "aero_mode:=embedded" in out
+    assert time.monotonic() - t0 < 30
+
+
+@pytest.mark.slow
+def test_node_mode_lco_matches_the_embedded_lco():
+    duration = 100.0
+    code, out, tips, _ = _run_graph(_domain(), duration, "publish_every:=2", timeout=1500)
+    assert code == 0, out
+    stamps = sorted(tips)
+    t = np.array(stamps) * 1e-9
+    z = np.array([tips[s][2] for s in stamps])
+    assert t[-1] == pytest.approx(duration)
+    assert len(t) == int(duration / 0.02) + 1  # every published step arrived
+    t_ref, p_ref = _embedded(duration)
+    amp, f = _lco(t, z)
+    amp_ref, f_ref = _lco(t_ref[::2], p_ref[::2, 2])
+    assert amp_ref > 0.2  # the wing is in its limit cycle
+    assert amp == pytest.approx(amp_ref, rel=0.02)
+    assert f == pytest.approx(f_ref, rel=0.02)
+    print(f"LCO node: amplitude {amp:.4f} m, {f:.4f} Hz; embedded: {amp_ref:.4f} m, {f_ref:.4f} Hz")
