@@ -1,0 +1,80 @@
+"""`strainbeam replay BAG`: play a recorded bag into the ROS graph, as `ros2 bag play` does.
+
+    strainbeam replay BAG [--rate R] [--loop] [--start-offset S] [--topics T ...] [--clock [HZ]]
+                          [--start-paused] [--delay D] [--ros-args ...]
+
+The player is the node in ros/replay_node.py (`strainbeam_player`, services ~/pause, ~/resume,
+~/toggle_paused, ~/set_rate, ~/seek); this module only parses options and reports bad input
+as one line.  rclpy is imported only when the command runs.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+
+from . import CommandError
+
+DEFAULT_CLOCK_HZ = 100.0  # as `ros2 bag play --clock`
+
+
+def _number(positive: bool):
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(x) or x < 0 or (positive and x == 0):
+            raise argparse.ArgumentTypeError(f"must be a {'positive' if positive else 'non-negative'} number, "
+                                             f"got {text!r}")
+        return x
+    return parse
+
+
+def add_parser(sub) -> None:
+    sp = sub.add_parser("replay", help="republish a recorded bag with its recorded timing (pause/resume/seek "
+                                       "services, /clock from the bag)")
+    sp.add_argument("bag", metavar="BAG", help="bag folder (metadata.yaml + .mcap) or a .mcap file")
+    sp.add_argument("--rate", type=_number(True), default=1.0, metavar="R",
+                    help="bag seconds per wall second (default 1)")
+    sp.add_argument("--loop", action="store_true", help="start again from the start (offset) at the end")
+    sp.add_argument("--start-offset", type=_number(False), default=0.0, metavar="S",
+                    help="skip the first S seconds of bag time")
+    sp.add_argument("--topics", nargs="+", default=[], metavar="T", help="play only these topics")
+    sp.add_argument("--clock", type=_number(True), nargs="?", const=DEFAULT_CLOCK_HZ, default=0.0, metavar="HZ",
+                    help=f"publish /clock from the bag time at HZ (default {DEFAULT_CLOCK_HZ:g}); a recorded "
+                         "/clock is then not replayed")
+    sp.add_argument("--start-paused", action="store_true", help="wait for ~/resume (or ~/toggle_paused)")
+    sp.add_argument("--delay", type=_number(False), default=0.0, metavar="D",
+                    help="wait D wall seconds before playing (lets subscribers match)")
+    sp.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
+                    help="everything after it goes to ROS (remapping, namespace, log level)")
+
+
+def run(args) -> int:
+    from ..ros import replay_node as rn  # rclpy only for this command
+
+    try:
+        # the bag and the options first: a bad one is a line, before any ROS start-up
+        rn.plan(args.bag, args.topics, args.start_offset, args.rate, args.clock)
+    except rn.ReplayError as e:
+        raise CommandError(f"replay: {e}") from None
+    import rclpy
+
+    ros_args = ["strainbeam", "--ros-args", *args.ros_args] if args.ros_args else ["strainbeam"]
+    rclpy.init(args=ros_args)
+    try:
+        try:
+            node = rn.PlayerNode(bag=str(args.bag), rate=float(args.rate), loop=bool(args.loop),
+                                 start_offset=float(args.start_offset), topics=list(args.topics) or [""],
+                                 clock=float(args.clock), start_paused=bool(args.start_paused),
+                                 delay=float(args.delay))
+        except rn.ReplayError as e:  # a --ros-args -p override can still be bad
+            raise CommandError(f"replay: {e}") from None
+        print(rn.describe(node.plan, node.timeline.rate, node.loop), flush=True)
+        try:
+            return rn.spin(node)
+        finally:
+            node.destroy_node()
+    finally:
+        if rclpy.ok():
+            rclpy.shutdown()
