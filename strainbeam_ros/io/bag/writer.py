@@ -220,6 +220,10 @@ class BagWriter:
         return fn(*args, **kw)
 
     @property
+    def message_count(self) -> int:
+        return self._stats.count
+
+    @property
     def topics(self) -> dict[str, str]:
         """topic -> type name of the topics added so far."""
         return {t.name: t.type_name for t in self._stats.topics.values()}

@@ -1,0 +1,194 @@
+"""Recorder node `strainbeam_recorder`: topics of the running graph into a rosbag2 MCAP bag (io/bag.py).
+
+    python -m strainbeam_ros.ros.recorder_node --ros-args -p output:=DIR [-p "topics:=[/beam/poses,/clock]"]
+
+Raw subscriptions (no decode); each topic's subscription QoS is adapted to what its publishers offer
+(reliable only if all offer reliable, transient_local only if all do), and the offered profiles go
+into the channel metadata, as rosbag2 records them.  Log time = sim time in ns: the message's own
+stamp when the type starts with a std_msgs/Header or builtin_interfaces/Time (read from the raw
+CDR bytes), else the latest /clock (0 before the first).  SIGINT/SIGTERM finalize the bag and exit
+0; a write error (disk full, ...) is logged and exits 1; a bag that cannot be created exits 2.
+"""
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+import time
+
+import rclpy
+import rclpy.executors
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from ..io.bag import BagWriteError, BagWriter, UnknownTypeError, has_leading_stamp, leading_stamp_ns
+from ..io.bag.writer import absolute_topic, qos_profile, qos_yaml
+
+# every parameter with its default, in one place
+PARAMETERS = {
+    "output": "",  # bag folder; '' = rosbag2_YYYY_MM_DD-HH_MM_SS in the working directory
+    "topics": [""],  # topics to record; none given = every topic seen on the graph (re-discovered)
+    "exclude": ["/rosout", "/parameter_events"],  # left out when recording all (wall-clock stamps)
+    "chunk_size": 1 << 20,  # bytes (uncompressed) per MCAP chunk
+    "compression": "zstd",  # none | zstd | lz4 (per chunk)
+    "max_chunk_duration": 1.0,  # s of sim time a chunk may span: the loss bound after SIGKILL
+    "discovery_period": 0.1,  # s (wall) between graph scans for new topics
+    "queue_depth": 1000,  # keep_last depth of each subscription: room while the recorder catches up
+}
+CLOCK_TOPIC = "/clock"
+
+
+def _duration(d) -> dict:
+    ns = int(d.nanoseconds)
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def offered_profile(q) -> dict:
+    """An rclpy QoSProfile (as discovery reports a publisher's) -> rosbag2's version-9 dict."""
+    return qos_profile(q.history.name.lower(), q.depth, q.reliability.name.lower(), q.durability.name.lower(),
+                       _duration(q.deadline), _duration(q.lifespan), q.liveliness.name.lower(),
+                       _duration(q.liveliness_lease_duration), q.avoid_ros_namespace_conventions)
+
+
+def adapted_qos(offered, depth: int) -> QoSProfile:
+    """The subscription QoS that matches every publisher (rosbag2's adaptation)."""
+    reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+    transient = bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+
+
+def message_class(type_name: str):
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+class RecorderNode(Node):
+    def __init__(self):
+        super().__init__("strainbeam_recorder")
+        for name, default in PARAMETERS.items():
+            self.declare_parameter(name, default)
+        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self.params = p
+        self.wanted = {absolute_topic(t) for t in p["topics"] if t}
+        self.exclude = {absolute_topic(t) for t in p["exclude"] if t}
+        output = p["output"] or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+        self.bag = BagWriter(output, chunk_size=int(p["chunk_size"]), compression=p["compression"],
+                             max_chunk_duration_ns=int(round(p["max_chunk_duration"] * 1e9)))
+        self.clock_ns = 0
+        self.subs: dict[str, object] = {}
+        self.skipped: set[str] = set()  # topics that cannot be recorded (warned once)
+        # sim time for types without a stamp; best effort matches reliable and best-effort publishers
+        self.create_subscription(message_class("rosgraph_msgs/msg/Clock"), CLOCK_TOPIC, self._on_clock,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
+        self.discover()
+        self.create_timer(float(p["discovery_period"]), self.discover)
+        self.get_logger().info(f"recording {'all topics' if not self.wanted else ', '.join(sorted(self.wanted))} "
+                               f"into {self.bag.folder}")
+
+    def _on_clock(self, data: bytes) -> None:
+        t = leading_stamp_ns(data)
+        if t is not None:
+            self.clock_ns = t
+
+    def _skip(self, topic: str, why: str) -> None:
+        if topic not in self.skipped:
+            self.skipped.add(topic)
+            self.get_logger().warning(f"not recording {topic}: {why}")
+
+    def discover(self) -> None:
+        """Subscribe to every wanted topic that has a publisher and no subscription yet."""
+        for topic, type_names in self.get_topic_names_and_types():
+            if topic in self.subs or topic in self.skipped:
+                continue
+            if (self.wanted and topic not in self.wanted) or (not self.wanted and topic in self.exclude):
+                continue
+            if len(type_names) != 1:
+                self._skip(topic, f"it has several types {type_names}")
+                continue
+            offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
+            if not offered:
+                continue  # only subscribers so far: the publisher's QoS decides ours
+            type_name = type_names[0]
+            try:
+                cls = message_class(type_name)
+                stamped = has_leading_stamp(type_name)
+                self.bag.add_topic(topic, type_name, qos_yaml([offered_profile(q) for q in offered]))
+            except (ImportError, AttributeError, ValueError, UnknownTypeError) as e:
+                self._skip(topic, f"type {type_name} is not available here ({e})")
+                continue
+            self.subs[topic] = self.create_subscription(
+                cls, topic, self._writer(topic, stamped), adapted_qos(offered, int(self.params["queue_depth"])),
+                raw=True)
+            self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def _writer(self, topic: str, stamped: bool):
+        is_clock = topic == CLOCK_TOPIC
+
+        def on_message(data: bytes) -> None:
+            t = leading_stamp_ns(data) if stamped else None
+            if t is None:
+                t = self.clock_ns
+            elif is_clock:
+                self.clock_ns = t
+            self.bag.write(topic, t, data)  # BagWriteError leaves spin_once and stops the node
+
+        return on_message
+
+
+def _drain(executor, node: RecorderNode, idle_s: float = 0.1, limit_s: float = 2.0) -> None:
+    """Take what is still queued (a stop right after the last publish) before the bag is closed."""
+    t_end = time.monotonic() + limit_s
+    last = time.monotonic()
+    before = node.bag.message_count
+    while time.monotonic() < t_end and time.monotonic() - last < idle_s:
+        executor.spin_once(timeout_sec=0.01)
+        if node.bag.message_count != before:
+            before, last = node.bag.message_count, time.monotonic()
+
+
+def main(args=None) -> int:
+    # rclpy's own SIGINT handler would shut the context down under us; the handlers here only ask
+    # the loop to stop, so the bag is always finalized on the way out
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: stop.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    code = 0
+    try:
+        try:
+            node = RecorderNode()
+        except (BagWriteError, ValueError) as e:
+            print(f"strainbeam recorder_node: error: {e}", file=sys.stderr, flush=True)
+            return 2
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            while not stop and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+            _drain(executor, node)
+        except BagWriteError as e:
+            node.get_logger().error(f"recording stopped: {e}")
+            code = 1
+        try:
+            node.bag.close()
+        except BagWriteError as e:
+            node.get_logger().error(f"bag not finalized: {e}")
+            code = 1
+        if code == 0:
+            node.get_logger().info(f"bag {node.bag.folder} finalized: {node.bag.message_count} messages")
+        return code
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
