@@ -141,6 +141,12 @@ def _add_launch(sub):
     sp.add_argument("--rate", type=_positive_float, default=1.0, help="real-time factor for --pace realtime")
     sp.add_argument("--duration", type=_positive_float, default=None, metavar="T")
     sp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    sp.add_argument("--aero", choices=("node", "embedded"), default="node",
+                    help="inflow states in the aero node's own process (default) or in the solver's")
+    sp.add_argument("--controller", action="store_true",
+                    help="also start the example strain-feedback controller (lock-step waits for its commands)")
+    sp.add_argument("--record", default=None, metavar="DIR", help="record every topic into a bag folder DIR")
+    sp.add_argument("--viz", action="store_true", help="stream the run to a rerun viewer (live bridge)")
 
 
 def _speeds(text: str):
@@ -412,7 +418,7 @@ def cmd_launch(args) -> int:
 
     path, case = _load(args)  # validate the case (one clear line) before starting any process
     return launch(str(path), pace=args.pace, duration=args.duration or 0.0, overrides=args.overrides,
-                  rate=args.rate)
+                  rate=args.rate, aero=args.aero, controller=args.controller, record=args.record, viz=args.viz)
 
 
 COMMANDS = {"modes": cmd_modes, "static": cmd_static, "simulate": cmd_simulate, "flutter": cmd_flutter,

@@ -23,8 +23,7 @@ from ..core import structure as stc
 from ..core.aero import partitioned as pt
 from ..core.aero.strips import AeroModel
 from ..core.integrators import generalized_alpha as ga
-from . import frames, messages
-from .messages import strip_subset
+from . import frames, messages, outputs
 
 PARAMETERS = {
     "case": "hale_wing_aero",
@@ -81,13 +80,8 @@ class AeroNode(Node):
         if st is None or aev is None or st.step == self._published_step:
             return
         self._published_step = st.step
-        m = self.model
-        for mi, name in zip(self.case.aero.members, self.members):
-            on = np.nonzero(m.strip_member == mi)[0]
-            lam = st.lam.reshape(m.n_strips, m.N)[on]
-            sub = strip_subset(aev, on)
-            self.pub_state.publish(messages.aero_state(st.t, name, m.strip_s[on], lam.reshape(-1), m.N, sub,
-                                                       self.case.aero.speed))
+        for msg in outputs.aero_states(self.case, self.model, st.t, st.lam, aev):
+            self.pub_state.publish(msg)
 
 
 def messages_type(name: str):

@@ -46,6 +46,12 @@ def graph_lines(timeout: float = 5.0, expect_nodes: int = 1) -> list[str]:
         rclpy.shutdown(context=ctx)
 
 
+def _has_aero(case: str, overrides) -> bool:
+    from ..config import load_case, resolve_case_path
+
+    return load_case(resolve_case_path(case), list(overrides)).aero is not None
+
+
 def stop(procs, grace: float = 5.0) -> None:
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
         alive = [p for p in procs if p.poll() is None]
@@ -62,11 +68,29 @@ def stop(procs, grace: float = 5.0) -> None:
 
 
 def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), rate: float = 1.0,
-           out=sys.stdout) -> int:
-    params = {"case": case, "pace": pace, "duration": float(duration), "rate": float(rate)}
+           out=sys.stdout, aero: str = "node", controller: bool = False, record: str | None = None,
+           viz: bool = False, extra_nodes=()) -> int:
+    """Start the nodes of a case; `extra_nodes` are (name, module, params) started as well."""
+    params = {"case": case, "pace": pace, "duration": float(duration), "rate": float(rate), "aero_mode": aero}
+    common = {"case": case}
     if overrides:
-        params["overrides"] = "[" + ",".join(repr(o) for o in overrides) + "]"
-    procs = [subprocess.Popen(_node_cmd("strainbeam_ros.ros.solver_node", params), start_new_session=True)]
+        params["overrides"] = common["overrides"] = "[" + ",".join(repr(o) for o in overrides) + "]"
+    nodes = []
+    if record:
+        nodes.append(("recorder", "strainbeam_ros.ros.recorder_node", {"output": record}))
+    if viz:
+        nodes.append(("rerun_bridge", "strainbeam_ros.ros.rerun_bridge", {}))
+    if controller:
+        params["lockstep_trigger"] = "command"
+        nodes.append(("controller", "strainbeam_ros.ros.controller_node", {}))
+    if aero == "node" and _has_aero(case, overrides):
+        nodes.append(("aero_node", "strainbeam_ros.ros.aero_node", common))
+    nodes.extend(extra_nodes)
+    nodes.append(("solver_node", "strainbeam_ros.ros.solver_node", params))
+    procs = []
+    for name, module, prm in nodes:
+        procs.append(subprocess.Popen(_node_cmd(module, prm), start_new_session=True))
+    names = [n for n, _, _ in nodes]
     stopping = {"sig": None}
 
     def on_signal(signum, frame):
@@ -74,10 +98,12 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        print(f"launched: solver_node (pid {procs[0].pid}), pace {pace}", file=out, flush=True)
-        for line in graph_lines():
+        print("launched: " + ", ".join(f"{n} (pid {p.pid})" for n, p in zip(names, procs)) + f"; pace {pace}",
+              file=out, flush=True)
+        for line in graph_lines(expect_nodes=len(procs)):
             print(line, file=out, flush=True)
-        while stopping["sig"] is None and any(p.poll() is None for p in procs):
+        # the run is over when the solver ends (the other nodes serve it), or on a signal
+        while stopping["sig"] is None and procs[-1].poll() is None:
             time.sleep(0.05)
         if stopping["sig"] is not None:
             print(f"stopping on {signal.Signals(stopping['sig']).name}", file=out, flush=True)

@@ -27,21 +27,17 @@ import time
 import numpy as np
 import rclpy
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
-from geometry_msgs.msg import PoseArray
-from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from diagnostic_msgs.msg import DiagnosticArray
 from std_srvs.srv import Trigger
-from strainbeam_msgs.msg import AeroState, BeamState, ExternalLoadArray, StrainGauge, StrainGaugeArray
+from strainbeam_msgs.msg import ExternalLoadArray
 from strainbeam_msgs.srv import SetRate, StepN
 
 from ..config import ConfigError, load_case, resolve_case_path
 from ..core import solvers
-from ..core import kinematics, sensors
 from ..core.aero import partitioned
 from ..core.integrators import generalized_alpha as ga
-from . import frames, messages
+from . import frames, messages, outputs
 from .aero_link import AeroLink
 
 # every parameter with its default, in one place
@@ -97,21 +93,17 @@ class SolverNode(Node):
             self.surfaces = {c.name: (c.min_deflection, c.max_deflection) for c in self.case.aero.control_surfaces}
         self.world = p["frame_prefix"] + frames.WORLD_FRAME
         self.body = p["frame_prefix"] + frames.BODY_FRAME
-        self.pub_poses = self.create_publisher(PoseArray, "beam/poses", 10)
-        self.pub_odom = self.create_publisher(Odometry, "body/odom", 10)
-        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
-        self.pub_state = self.create_publisher(BeamState, "beam/state", 10)
-        self.pub_gauges = self.create_publisher(StrainGaugeArray, "strain_gauges", 10)
-        self.pub_gauge = {g.name: self.create_publisher(StrainGauge, f"strain_gauges/{g.name}", 10)
-                          for g in self.case.gauges}
+        publish_aero = self.case.aero is not None and self.link is None
+        self.out = outputs.Outputs(self.case, self.system, p["frame_prefix"],
+                                   self.embedded_aero if publish_aero else None)
+        self.pubs = {topic: self.create_publisher(_msg_class(ty), topic, 10)
+                     for topic, ty in outputs.topic_types(self.case, publish_aero).items()}
+        self.pub_poses = self.pubs["beam/poses"]
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_service(StepN, "~/step_n", self._on_step_n)
         self.create_service(SetRate, "~/set_rate", self._on_set_rate)
         self.create_subscription(JointState, "control_surfaces/command", self._on_command, 10)
         self.create_subscription(ExternalLoadArray, "loads/external", self._on_loads, 10)
-        self.pub_aero = None
-        if self.case.aero is not None and self.link is None:
-            self.pub_aero = self.create_publisher(AeroState, "aero/state", 10)
         self.stations = _stations(self.case)
         self.create_service(Trigger, "~/pause", self._srv(lambda: setattr(self, "paused", True), "paused"))
         self.create_service(Trigger, "~/resume", self._srv(lambda: setattr(self, "paused", False), "resumed"))
@@ -122,6 +114,8 @@ class SolverNode(Node):
         self.applied: tuple = ()  # (start time ns, [structure.AppliedLoad]) of loads/external
         self.last_command_ns = -1  # stamp of the latest accepted control command
         self.command_timeouts = 0
+        self.wall_step_s = 0.0  # wall time in the stepper (aero exchanges included), for /diagnostics
+        self.wall_publish_s = 0.0  # wall time building and publishing messages
         self.rejected = 0
         self.rate_changed = False
         self.wall_start = time.monotonic()
@@ -157,12 +151,12 @@ class SolverNode(Node):
 
     def reset(self):
         self.state = solvers.initial(self.system, self.case)
-        self.gauge_state = sensors.GaugeBank.init_state(self.case.gauges, self.state.t)
+        self.out.reset(self.state.t)
         self.iterations = 0
         self.residual = 0.0
         ev = self.system.evaluate(self.state.q, self.state.qd, self.state.u, self.state.pose, self.state.t,
                                   with_mass=False)
-        self._update_gauges(ev)
+        self.out.update_gauges(self.state.t, ev)
         self.publish(self.state, ev)
 
     def _on_loads(self, msg):
@@ -194,6 +188,7 @@ class SolverNode(Node):
         inputs = self._inputs(self.state.t + self.dt)
         if self.link is not None:
             inputs = partitioned.step_inputs(inputs, self.state.index + 1, self.dt)
+        w0 = time.perf_counter()
         try:
             self.state, info = ga.step(self.system, self.state, self.dt, self.alpha, inputs)
         except (ga.ConvergenceError, partitioned.CouplingError) as e:
@@ -201,10 +196,13 @@ class SolverNode(Node):
             self.get_logger().error(f"solver stopped: {e}")
             self._diagnose(level=2, message=f"solver stopped: {e}")
             return False
+        w1 = time.perf_counter()
+        self.wall_step_s += w1 - w0
         self.iterations, self.residual = info.iterations, info.residual
-        self._update_gauges(info.evaluation)
+        self.out.update_gauges(self.state.t, info.evaluation)
         if self.state.index % self.params["publish_every"] == 0:
             self.publish(self.state, info.evaluation)
+        self.wall_publish_s += time.perf_counter() - w1
         return True
 
     def _inputs(self, t_next: float) -> dict | None:
@@ -217,53 +215,14 @@ class SolverNode(Node):
         return out or None
 
     def publish(self, s: ga.State, ev):
-        if ev is None:
-            ev = self.system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
-        _, nodes_G, _ = solvers.outputs(self.system, s, self.tip, ev)
-        C = s.pose.C_GB
-        R_G = C @ ev.kin.G[:, 0:3, 0:3]
-        t = s.t
-        self.pub_poses.publish(messages.pose_array(t, nodes_G, R_G, self.world))
-        beta = s.u[:6] if self.system.n_body else np.zeros(6)
-        self.pub_odom.publish(messages.odometry(t, s.pose.P_B, C, C @ beta[0:3], beta[3:6], self.world, self.body))
-        # node velocities (inertial, in G): relative h rates plus the body's motion
-        hd = ev.kin.h_dot_rel.reshape(-1, 4, 3)
-        G = ev.kin.G
-        omega = kinematics.angular_rate(G[:, 0:3, 0:3], hd[:, 1:4])
-        vel = hd[:, 0] + beta[0:3] + np.cross(beta[3:6], G[:, 0:3, 3])
-        asm = self.system.asm
-        self.pub_state.publish(messages.beam_state(
-            t, s.index, ev.eps, ev.eps_dot, s.q, s.qd, self.system.T is not None, nodes_G, R_G, vel @ C.T,
-            (omega + beta[3:6]) @ C.T, [m.name for m in asm.structure.members], [c.n_nodes for c in asm.chains],
-            self.iterations, self.residual, self.world))
-        if self.case.gauges:
-            arr, each = messages.strain_gauges(t, [g.name for g in self.case.gauges], *self.gauge_output,
-                                               self.world)
-            self.pub_gauges.publish(arr)
-            for g, m in zip(self.case.gauges, each):
-                self.pub_gauge[g.name].publish(m)
-        if self.pub_aero is not None:
-            self._publish_aero(s, ev)
-        self.pub_clock.publish(messages.clock(t))
+        inputs = self._inputs(s.t) or {}
+        for topic, msg in self.out.messages(s, ev, self.iterations, self.residual, inputs.get("deflections")):
+            self.pubs[topic].publish(msg)
         if s.index % 10 == 0:
             self._diagnose()
 
-    def _publish_aero(self, s: ga.State, ev):
-        """aero/state of the embedded model: loads at the step's accelerations (apparent mass included),
-        as the aero node publishes them in node mode."""
-        am = self.embedded_aero
-        x = np.concatenate([s.qdd, s.u_dot])
-        acc = ev.h_acc0 + ev.h_accelerations(x) if ev.h_acc0 is not None else None
-        beta = s.u[:self.system.n_body]
-        lam = s.u[self.system.n_body:]
-        inputs = self._inputs(s.t) or {}
-        aev = am.loads(am.strip_motion(ev.kin, beta, acc), lam, s.t, s.pose.C_GB.T, inputs.get("deflections"))
-        for mi in self.case.aero.members:
-            on = np.nonzero(am.strip_member == mi)[0]
-            sub = messages.strip_subset(aev, on)
-            self.pub_aero.publish(messages.aero_state(
-                s.t, self.system.asm.structure.members[mi].name, am.strip_s[on],
-                lam.reshape(am.n_strips, am.N)[on].reshape(-1), am.N, sub, self.case.aero.speed))
+    def gauge_subscribers(self) -> int:
+        return sum(p.get_subscription_count() for t, p in self.pubs.items() if t.startswith("strain_gauges"))
 
     def advance_on_command(self):
         """Lock-step with a controller: at the start of every control period wait for the command
@@ -286,18 +245,6 @@ class SolverNode(Node):
                     return
         self.advance()
 
-    def _update_gauges(self, ev):
-        """Advance the gauge electronics every step (filters, sampling, delay), whatever the publish rate."""
-        if not self.case.gauges:
-            return
-        asm = self.system.asm
-        true = sensors.true_readings(self.case.gauges, [ev.eps[sl] for sl in asm.eps_slices],
-                                     [m.length for m in asm.structure.members],
-                                     [m.elements for m in asm.structure.members])
-        self.gauge_state, read, valid = sensors.GaugeBank.update(self.case.gauges, self.gauge_state,
-                                                                 self.state.t, true)
-        self.gauge_output = (read, true, valid)
-
     def _diagnose(self, level: int = 0, message: str = "running"):
         wall = max(time.monotonic() - self.wall_start, 1e-9)
         self.pub_diag.publish(messages.diagnostics(self.state.t, self.get_name(), {
@@ -307,7 +254,16 @@ class SolverNode(Node):
             "command_timeouts": self.command_timeouts, "pace": self.params["pace"],
             "aero_mode": "none" if self.case.aero is None else self.params["aero_mode"],
             "aero_exchanges": 0 if self.link is None else self.link.exchanges,
-            "aero_wait_s": "0" if self.link is None else f"{self.link.wait_s:.4f}"}, level, message))
+            "aero_wait_s": "0" if self.link is None else f"{self.link.wait_s:.4f}",
+            "wall_step_s": f"{self.wall_step_s:.4f}", "wall_publish_s": f"{self.wall_publish_s:.4f}"},
+            level, message))
+
+
+def _msg_class(type_name: str):
+    import importlib
+
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def _stations(case) -> dict:
@@ -331,9 +287,19 @@ def run(node: SolverNode):
     p = node.params
     while rclpy.ok() and node.pub_poses.get_subscription_count() < p["wait_for_subscribers"]:
         rclpy.spin_once(node, timeout_sec=0.05)
-    if p["wait_for_subscribers"]:
+    hold = p["wait_for_subscribers"] > 0
+    if p["pace"] == "lockstep" and p["lockstep_trigger"] == "command":
+        # the controller must hear the initial state and be heard before the first period
+        deadline = time.monotonic() + p["aero_startup_timeout"]
+        topic = node.resolve_topic_name("control_surfaces/command")
+        while rclpy.ok() and time.monotonic() < deadline and not (
+                node.count_publishers(topic) > 0 and node.gauge_subscribers() > 0):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        hold = True
+    if hold:
         node.publish(node.state, None)
     wall0, sim0 = time.monotonic(), node.state.t
+    node.wall_start = wall0  # the real-time factor counts from the first step, not from start-up
     while rclpy.ok() and not node.finished:
         pace = p["pace"]
         rclpy.spin_once(node, timeout_sec=0.0 if pace == "fast" else 0.001)
@@ -354,6 +320,8 @@ def run(node: SolverNode):
             if node.state.t + node.dt > due:
                 continue
         node.advance()
+    if node.failed is None:
+        node._diagnose(message="finished")
     # let the last messages leave before the process ends
     for _ in range(20):
         rclpy.spin_once(node, timeout_sec=0.01)

@@ -1,0 +1,1 @@
+"""Example control laws for controller-in-the-loop runs (pure: no ROS, no time loop)."""

@@ -1,0 +1,111 @@
+"""What the service publishes for one solver state, built in one place.
+
+The solver node publishes these messages; `strainbeam simulate --out` (ros/offline.py)
+serializes the very same ones into a bag without a ROS graph, so a recorded lock-step
+launch and an offline run hold the same topics, types and bytes.  The aero node's
+aero/state comes from `aero_states` here too.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import kinematics, sensors, solvers
+from . import frames, messages
+
+# topic -> message type, for every topic a run publishes (strain_gauges/<name> added per gauge)
+TOPIC_TYPES = {
+    "beam/poses": "geometry_msgs/msg/PoseArray",
+    "body/odom": "nav_msgs/msg/Odometry",
+    "beam/state": "strainbeam_msgs/msg/BeamState",
+    "strain_gauges": "strainbeam_msgs/msg/StrainGaugeArray",
+    "aero/state": "strainbeam_msgs/msg/AeroState",
+    "/clock": "rosgraph_msgs/msg/Clock",
+}
+GAUGE_TYPE = "strainbeam_msgs/msg/StrainGauge"
+
+
+def topic_types(case, aero_published: bool) -> dict:
+    out = {k: v for k, v in TOPIC_TYPES.items() if k != "aero/state" or aero_published}
+    if not case.gauges:
+        del out["strain_gauges"]
+    for g in case.gauges:
+        out[f"strain_gauges/{g.name}"] = GAUGE_TYPE
+    return out
+
+
+class Outputs:
+    """Message builder and the virtual gauges' electronics (their state advances every step)."""
+
+    def __init__(self, case, system, frame_prefix: str = "", embedded_aero=None):
+        self.case = case
+        self.system = system
+        self.tip = system.asm.tip_node(case.tip_member)
+        self.world = frame_prefix + frames.WORLD_FRAME
+        self.body = frame_prefix + frames.BODY_FRAME
+        self.embedded_aero = embedded_aero  # publish aero/state from the solver's own model (embedded mode)
+        self.reset(0.0)
+
+    def reset(self, t0: float):
+        self.gauge_state = sensors.GaugeBank.init_state(self.case.gauges, t0)
+        self.gauge_output = None
+
+    def update_gauges(self, t: float, ev):
+        """Advance the gauge electronics (filters, sampling, delay) to the state at t."""
+        if not self.case.gauges:
+            return
+        asm = self.system.asm
+        true = sensors.true_readings(self.case.gauges, [ev.eps[sl] for sl in asm.eps_slices],
+                                     [m.length for m in asm.structure.members],
+                                     [m.elements for m in asm.structure.members])
+        self.gauge_state, read, valid = sensors.GaugeBank.update(self.case.gauges, self.gauge_state, t, true)
+        self.gauge_output = (read, true, valid)
+
+    def messages(self, s, ev, iterations: int, residual: float, deflections=None) -> list:
+        """[(topic, message)] for the state s (ev: its evaluation), in publishing order."""
+        system = self.system
+        if ev is None:
+            ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
+        _, nodes_G, _ = solvers.outputs(system, s, self.tip, ev)
+        C = s.pose.C_GB
+        R_G = C @ ev.kin.G[:, 0:3, 0:3]
+        t = s.t
+        out = [("beam/poses", messages.pose_array(t, nodes_G, R_G, self.world))]
+        beta = s.u[:6] if system.n_body else np.zeros(6)
+        out.append(("body/odom", messages.odometry(t, s.pose.P_B, C, C @ beta[0:3], beta[3:6], self.world,
+                                                   self.body)))
+        # node velocities (inertial, in G): relative h rates plus the body's motion
+        hd = ev.kin.h_dot_rel.reshape(-1, 4, 3)
+        G = ev.kin.G
+        omega = kinematics.angular_rate(G[:, 0:3, 0:3], hd[:, 1:4])
+        vel = hd[:, 0] + beta[0:3] + np.cross(beta[3:6], G[:, 0:3, 3])
+        asm = system.asm
+        out.append(("beam/state", messages.beam_state(
+            t, s.index, ev.eps, ev.eps_dot, s.q, s.qd, system.T is not None, nodes_G, R_G, vel @ C.T,
+            (omega + beta[3:6]) @ C.T, [m.name for m in asm.structure.members], [c.n_nodes for c in asm.chains],
+            iterations, residual, self.world)))
+        if self.case.gauges and self.gauge_output is not None:
+            arr, each = messages.strain_gauges(t, [g.name for g in self.case.gauges], *self.gauge_output,
+                                               self.world)
+            out.append(("strain_gauges", arr))
+            out.extend((f"strain_gauges/{g.name}", m) for g, m in zip(self.case.gauges, each))
+        if self.embedded_aero is not None:
+            am = self.embedded_aero
+            # loads at the step's accelerations (apparent mass included), as the aero node reports them
+            x = np.concatenate([s.qdd, s.u_dot])
+            acc = ev.h_acc0 + ev.h_accelerations(x) if ev.h_acc0 is not None else None
+            lam = s.u[system.n_body:]
+            aev = am.loads(am.strip_motion(ev.kin, beta[:system.n_body], acc), lam, t, C.T, deflections)
+            out.extend(("aero/state", m) for m in aero_states(self.case, am, t, lam, aev))
+        out.append(("/clock", messages.clock(t)))
+        return out
+
+
+def aero_states(case, model, t: float, lam, aev) -> list:
+    """One strainbeam_msgs/AeroState per lifting member."""
+    out = []
+    for mi in case.aero.members:
+        on = np.nonzero(model.strip_member == mi)[0]
+        out.append(messages.aero_state(t, case.structure.members[mi].name, model.strip_s[on],
+                                       np.asarray(lam).reshape(model.n_strips, model.N)[on].reshape(-1), model.N,
+                                       messages.strip_subset(aev, on), case.aero.speed))
+    return out
