@@ -2,9 +2,10 @@
 
 Loss bound after SIGKILL: the file is written without a user-space buffer, so every completed chunk
 (with its message indexes) is in the kernel the moment it is finished; only the open chunk is lost.
-A chunk is finished when it reaches `chunk_size` bytes (uncompressed) or, before a message whose log
-time is `max_chunk_duration_ns` or more after the chunk's first message, so the loss is the messages
-of less than `max_chunk_duration_ns` of log (= sim) time.  No fsync: a power cut can lose more.
+A chunk is finished before a message that would make it exceed `chunk_size` bytes (uncompressed) or
+span `max_chunk_duration_ns` or more of log time (max - min over its messages), so what is lost is
+the messages of less than `max_chunk_duration_ns` of log (= sim) time, all received last.  No fsync:
+a power cut can lose more.
 """
 from __future__ import annotations
 
@@ -194,7 +195,7 @@ class BagWriter:
         self._writer = Writer(self._sink, chunk_size=1 << 62, compression=COMPRESSIONS[compression])
         self._schemas: dict[str, int] = {}
         self._stats = _Stats()
-        self._chunk_first_ns: int | None = None
+        self._chunk_span: tuple[int, int] | None = None  # (min, max) log time in the open chunk
         self._chunk_bytes = 0
         self._closed = False
         self._call(self._writer.start, "ros2", "strainbeam_ros")
@@ -260,14 +261,16 @@ class BagWriter:
         if log_time_ns < 0:
             raise ValueError(f"log time must be >= 0 ns, got {log_time_ns}")
         size = len(data) + MESSAGE_RECORD_OVERHEAD
-        if self._chunk_first_ns is not None and (
-                log_time_ns - self._chunk_first_ns >= self.max_chunk_duration_ns
+        span = self._chunk_span
+        if span is not None and (
+                max(span[1], log_time_ns) - min(span[0], log_time_ns) >= self.max_chunk_duration_ns
                 or self._chunk_bytes + size > self.chunk_size):
             self.flush()
+            span = None
         self._call(self._writer.add_message, t.channel_id, log_time_ns, bytes(data),
                    log_time_ns if publish_time_ns is None else int(publish_time_ns))
-        if self._chunk_first_ns is None:
-            self._chunk_first_ns = log_time_ns
+        self._chunk_span = (log_time_ns, log_time_ns) if span is None else \
+            (min(span[0], log_time_ns), max(span[1], log_time_ns))
         self._chunk_bytes += size
         s = self._stats
         t.count += 1
@@ -278,7 +281,7 @@ class BagWriter:
     def flush(self) -> None:
         """Finish the open chunk now (it is then safe from a SIGKILL)."""
         self._call(self._writer.flush)
-        self._chunk_first_ns = None
+        self._chunk_span = None
         self._chunk_bytes = 0
 
     def metadata(self) -> dict:
