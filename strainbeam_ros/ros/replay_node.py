@@ -404,7 +404,7 @@ class PlayerNode(Node):
                     it = self._open(self._seek_to) if pl.tracks else iter(())
                     self._seek_to, pending = None, None
                 if period and now >= next_tick:
-                    self.pub_clock.publish(_stamp(tl.bag_at(now)))
+                    self.pub_clock.publish(_stamp(min(tl.bag_at(now), pl.bag_end_ns)))
                     next_tick += period
                     if next_tick <= now:  # fell behind (or was paused long): no burst of stale ticks
                         next_tick = now + period
@@ -414,15 +414,19 @@ class PlayerNode(Node):
                 if pending is None:
                     pending = next(it, None)
                     if pending is None:
-                        if not pl.tracks and tl.bag_at(now) < pl.bag_end_ns:  # clock only: run to the end
-                            cond.wait(timeout=min(next_tick - now, tl.wall_of(pl.bag_end_ns) - now) / 1e9)
+                        # the selection may end before the bag does: the bag's end is the end
+                        # (so a loop lasts the bag's duration and the clock runs to the end)
+                        end = tl.wall_of(pl.bag_end_ns)
+                        if now < end:
+                            wake = min(end, next_tick) if period else end
+                            cond.wait(timeout=(wake - now) / 1e9)
                             continue
                         if not self.loop:
                             return
-                        # again from the start, the start due when the end was
+                        # again from the start (offset), due when the end was
                         _close(it)
                         it = self._open(pl.start_ns) if pl.tracks else iter(())
-                        tl.anchor(pl.start_ns, tl.wall_of(pl.bag_end_ns))
+                        tl.anchor(pl.start_ns, end)
                         self.loops += 1
                         continue
                 due = tl.wall_of(pending.log_time_ns)
