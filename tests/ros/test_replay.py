@@ -394,3 +394,56 @@ def test_qos_from_the_recorded_offers():
     assert (q.depth, q.reliability, q.durability) == (7, ReliabilityPolicy.BEST_EFFORT,
                                                       DurabilityPolicy.TRANSIENT_LOCAL)
     assert rn.qos_from_offered(None).reliability == ReliabilityPolicy.RELIABLE
+
+
+def test_a_controller_re_runs_against_a_recorded_flight(tmp_path):
+    """The documented recipe: replay the gauge with --clock into the example controller on sim time;
+    it answers every recorded reading, with the recorded stamp and the law's deflection."""
+    import math
+
+    from sensor_msgs.msg import JointState
+
+    from strainbeam_ros.control import strain_feedback as sf
+
+    path = tmp_path / "flight"
+    readings = []  # (stamp ns, strain)
+    with BagWriter(path) as bag:
+        bag.add_topic("/strain_gauges/root_torsion", "strainbeam_msgs/msg/StrainGauge")
+        bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+        for k in range(101):
+            t = T0 + k * 10 * MS
+            eps = 3e-4 + 1e-3 * math.sin(2 * math.pi * 1.3 * k * 0.01)
+            bag.write("/strain_gauges/root_torsion", t,
+                      serialize_message(_stamp(StrainGauge(name="root_torsion", strain=eps, true_strain=eps,
+                                                           valid=True), t)))
+            bag.write("/clock", t, serialize_message(rn._stamp(t)))
+            readings.append((t, eps))
+    domain = _domain()
+    env = _env(domain)
+    ctrl = subprocess.Popen([sys.executable, "-m", "strainbeam_ros.ros.controller_node", "--ros-args", "-p",
+                             "gauge:=root_torsion", "-p", "use_sim_time:=true"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    player = spawn_cli(domain, str(path), "--topics", "/strain_gauges/root_torsion", "--clock", "--start-paused")
+    probe = Probe(domain, topics=())
+    commands = []
+    probe.node.create_subscription(JointState, "/control_surfaces/command", commands.append, 1000)
+    try:
+        probe.spin_until(lambda: probe.node.count_subscribers("/strain_gauges/root_torsion") >= 1
+                         and probe.node.count_publishers("/control_surfaces/command") >= 1, what="the controller")
+        probe.wait_for_player(player, ["/strain_gauges/root_torsion", "/clock"])
+        probe.spin(0.3)
+        assert probe.call("resume").success
+        code, out = probe.wait_exit(player)
+        assert code == 0, out
+        probe.spin(0.3)
+    finally:
+        ctrl.send_signal(signal.SIGINT)
+        ctrl.wait(timeout=20)
+        probe.close()
+    assert [c.header.stamp.sec * 1_000_000_000 + c.header.stamp.nanosec for c in commands] == [t for t, _ in readings]
+    state, expected = sf.WashoutState(), []
+    for t, eps in readings:
+        state, delta = sf.update(sf.StrainGains(), state, t / 1e9, eps)
+        expected.append(delta)
+    assert [c.position[0] for c in commands] == pytest.approx(expected, abs=1e-15)
+    assert any(abs(d) > 1e-3 for d in expected)  # the law did act
