@@ -15,18 +15,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from mcap.writer import CompressionType, Writer
-
 from . import types
+from .mcapfile import McapFile
 
 ROS_DISTRO = "jazzy"
 BAG_VERSION = 9
 INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE as rosbag2 writes it
-COMPRESSIONS = {"none": CompressionType.NONE, "": CompressionType.NONE, "zstd": CompressionType.ZSTD,
-                "lz4": CompressionType.LZ4}
-# rosbag2_storage_mcap's presets, as far as the mcap writer lets us follow them (zstd at its default level)
+COMPRESSIONS = ("none", "zstd", "lz4")
 MESSAGE_RECORD_OVERHEAD = 31  # opcode, length, channel id, sequence, log and publish time
-PRESETS = {"zstd_fast": {"compression": "zstd"}, "zstd_small": {"compression": "zstd", "chunk_size": 4 << 20},
+# rosbag2_storage_mcap's presets (zstd "fastest" / "slowest"); fastwrite stays chunked here: the
+# SIGKILL loss bound needs chunks
+PRESETS = {"zstd_fast": {"compression": "zstd", "level": 1},
+           "zstd_small": {"compression": "zstd", "level": 19, "chunk_size": 4 << 20},
            "fastwrite": {"compression": "none"}, "none": {}}
 
 
@@ -172,17 +172,19 @@ class BagWriter:
 
     def __init__(self, path, *, chunk_size: int = 1 << 20, compression: str = "zstd", storage_preset=None,
                  max_chunk_duration_ns: int = 1_000_000_000, custom_data: dict | None = None):
+        level = None
         if storage_preset is not None:
             if storage_preset not in PRESETS:
                 raise ValueError(f"unknown storage preset {storage_preset!r} (known: {', '.join(PRESETS)})")
             compression = PRESETS[storage_preset].get("compression", compression)
             chunk_size = PRESETS[storage_preset].get("chunk_size", chunk_size)
+            level = PRESETS[storage_preset].get("level")
         if compression not in COMPRESSIONS:
             raise ValueError(f"unknown compression {compression!r} (known: none, zstd, lz4)")
         if chunk_size <= 0 or max_chunk_duration_ns <= 0:
             raise ValueError("chunk_size and max_chunk_duration_ns must be positive")
         self.folder = Path(path)
-        self.compression = "" if compression == "none" else compression
+        self.compression = "" if compression == "none" else compression  # as MCAP names it
         self.chunk_size = int(chunk_size)
         self.max_chunk_duration_ns = int(max_chunk_duration_ns)
         self.custom_data = dict(custom_data or {})
@@ -190,15 +192,15 @@ class BagWriter:
         self.file_name = f"{self.folder.name}_0.mcap"
         self.file = self.folder / self.file_name
         self._sink = _Sink(self.file)
-        # chunk boundaries are decided here (size and log-time span), so the mcap writer's own size
-        # trigger is set out of reach
-        self._writer = Writer(self._sink, chunk_size=1 << 62, compression=COMPRESSIONS[compression])
         self._schemas: dict[str, int] = {}
         self._stats = _Stats()
-        self._chunk_span: tuple[int, int] | None = None  # (min, max) log time in the open chunk
-        self._chunk_bytes = 0
         self._closed = False
-        self._call(self._writer.start, "ros2", "strainbeam_ros")
+        try:
+            self._mcap = McapFile(self._sink, profile="ros2", library="strainbeam_ros", compression=self.compression,
+                                  level=level)
+        except BagWriteError:
+            self._sink.close()
+            raise
 
     def _make_folder(self) -> None:
         f = self.folder
@@ -244,11 +246,10 @@ class BagWriter:
             return
         if type_name not in self._schemas:
             text = schema if schema is not None else types.schema_text(type_name)
-            self._schemas[type_name] = self._call(self._writer.register_schema, type_name, "ros2msg",
-                                                  text.encode())
+            self._schemas[type_name] = self._call(self._mcap.add_schema, type_name, "ros2msg", text.encode())
         h = type_hash if type_hash is not None else types.type_hash(type_name)
         q = qos_profiles if qos_profiles is not None else DEFAULT_QOS_YAML
-        cid = self._call(self._writer.register_channel, topic, "cdr", self._schemas[type_name],
+        cid = self._call(self._mcap.add_channel, topic, "cdr", self._schemas[type_name],
                          {"offered_qos_profiles": q, "topic_type_hash": h})
         self._stats.topics[topic] = _Topic(topic, type_name, q, h, cid)
 
@@ -260,18 +261,16 @@ class BagWriter:
         log_time_ns = int(log_time_ns)
         if log_time_ns < 0:
             raise ValueError(f"log time must be >= 0 ns, got {log_time_ns}")
-        size = len(data) + MESSAGE_RECORD_OVERHEAD
-        span = self._chunk_span
-        if span is not None and (
-                max(span[1], log_time_ns) - min(span[0], log_time_ns) >= self.max_chunk_duration_ns
-                or self._chunk_bytes + size > self.chunk_size):
+        m = self._mcap
+        # finish the open chunk first if this message would make it too big or span too long
+        if m.chunk_messages and (
+                len(m.chunk) + len(data) + MESSAGE_RECORD_OVERHEAD > self.chunk_size
+                or max(m.chunk_end_ns, log_time_ns) - min(m.chunk_start_ns, log_time_ns) >= self.max_chunk_duration_ns):
             self.flush()
-            span = None
-        self._call(self._writer.add_message, t.channel_id, log_time_ns, bytes(data),
-                   log_time_ns if publish_time_ns is None else int(publish_time_ns))
-        self._chunk_span = (log_time_ns, log_time_ns) if span is None else \
-            (min(span[0], log_time_ns), max(span[1], log_time_ns))
-        self._chunk_bytes += size
+        if self._closed or self._sink.failed:
+            self._call(lambda: None)  # raises the reason
+        m.add_message(t.channel_id, log_time_ns, log_time_ns if publish_time_ns is None else int(publish_time_ns),
+                      data)
         s = self._stats
         t.count += 1
         s.count += 1
@@ -280,9 +279,7 @@ class BagWriter:
 
     def flush(self) -> None:
         """Finish the open chunk now (it is then safe from a SIGKILL)."""
-        self._call(self._writer.flush)
-        self._chunk_span = None
-        self._chunk_bytes = 0
+        self._call(self._mcap.flush_chunk)
 
     def metadata(self) -> dict:
         s = self._stats
@@ -297,8 +294,9 @@ class BagWriter:
         try:
             if not self._sink.failed:
                 info = self.metadata()
-                self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
-                self._writer.finish()
+                self._mcap.flush_chunk()
+                self._mcap.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
+                self._mcap.finish()
                 self._closed = True
                 write_metadata_yaml(self.folder, info)
         finally:
