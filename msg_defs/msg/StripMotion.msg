@@ -12,9 +12,13 @@ std_msgs/Header header
 uint8 KIND_STATIC=0
 uint8 KIND_INITIAL=1
 uint8 KIND_STEP=2
+uint8 KIND_COMMIT=3
 # STATIC: steady loads (inflow zero, no state change). INITIAL: the state at
 # `step` (resets the inflow to zero). STEP: a trial of step `step` from the
-# state at step - 1 (the first trial of a step commits the previous step's last).
+# state at step - 1 (the first trial of a step commits the previous step's
+# last). COMMIT: the last trial of `step` is the accepted one (sent after every
+# step; not answered; the strip arrays are empty); the aero node then publishes
+# aero/state for that step.
 uint8 kind
 
 # Request number, echoed by the reply.

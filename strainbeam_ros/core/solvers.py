@@ -178,12 +178,14 @@ def initial(system: BeamSystem, case: Case) -> ga.State:
 def trajectory(system: BeamSystem, state: ga.State, dt: float, n_steps: int,
                params: ga.AlphaParams) -> Iterator[tuple[ga.State, ga.StepInfo]]:
     """Generator over steps; raises integrators.ConvergenceError where it stops."""
-    from .aero.partitioned import PartitionedSystem, step_inputs
+    from .aero.partitioned import PartitionedSystem, commit, step_inputs
 
     partitioned = isinstance(system, PartitionedSystem)
     for _ in range(n_steps):
         inputs = step_inputs(None, state.index + 1, dt) if partitioned else None
         state, info = ga.step(system, state, dt, params, inputs)
+        if partitioned:
+            commit(system, state.index, state.t)
         yield state, info
 
 

@@ -13,7 +13,7 @@ import time
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from ..core.aero.partitioned import CouplingError
+from ..core.aero.partitioned import COMMIT, CouplingError
 from . import messages
 from .aero_node import COUPLING_QOS
 
@@ -57,6 +57,8 @@ class AeroLink:
         seq = self.sequence
         t0 = time.monotonic()
         self.pub.publish(messages.strip_motion(req, seq, self.frame_id))
+        if req.kind == COMMIT:  # one way: nothing to wait for
+            return None
         deadline = t0 + self.timeout
         while seq not in self.replies:
             left = deadline - time.monotonic()

@@ -55,26 +55,22 @@ class AeroNode(Node):
         self.create_subscription(messages_type("StripMotion"), "aero/motion", self._on_motion, COUPLING_QOS)
         self.answered = 0
         self._published_step = None
-        self._committed_evaluation = None
 
     def _on_motion(self, msg):
         req = messages.load_request(msg)
-        before = self.server.committed
         try:
             loads = self.server(req)
         except pt.CouplingError as e:
             self.get_logger().error(f"cannot answer step {req.step}: {e}")
-            self.pub_loads.publish(messages.strip_loads(req.t, msg.sequence, req.step, None, str(e), self.body))
+            if req.kind != pt.COMMIT:
+                self.pub_loads.publish(messages.strip_loads(req.t, msg.sequence, req.step, None, str(e), self.body))
+            return
+        if req.kind == pt.COMMIT:
+            # the accepted trial's evaluation is the last one answered
+            self._publish_state(self.server.committed, self.server.last_evaluation)
             return
         self.pub_loads.publish(messages.strip_loads(req.t, msg.sequence, req.step, loads, "", self.body))
         self.answered += 1
-        if req.kind == pt.INITIAL:
-            self._publish_state(self.server.committed, self.server.last_evaluation)
-        elif req.kind == pt.STEP and self.server.committed is not before:
-            # a new step began: the previous one is final, publish its state
-            self._publish_state(self.server.committed, self._committed_evaluation)
-        if req.kind == pt.STEP:
-            self._committed_evaluation = self.server.last_evaluation
 
     def _publish_state(self, st, aev):
         if st is None or aev is None or st.step == self._published_step:

@@ -147,6 +147,8 @@ def strip_motion(req, sequence: int, frame_id: str):
     defl = req.deflections or {}
     msg = StripMotion(header=header(req.t, frame_id), kind=int(req.kind), sequence=int(sequence),
                       step=int(req.step), time=float(req.t), dt=float(req.dt))
+    if m is None:  # COMMIT carries no motion
+        return msg
     msg.rotation = _f64(frames.rotation_to_ros(m.R).reshape(-1))
     msg.position = _f64(frames.vector_to_ros(m.p))
     msg.velocity = _f64(frames.vector_to_ros(m.v))
@@ -162,9 +164,11 @@ def strip_motion(req, sequence: int, frame_id: str):
 
 def load_request(msg):
     """strainbeam_msgs/StripMotion -> core LoadRequest (exact inverse of strip_motion)."""
-    from ..core.aero.partitioned import LoadRequest
+    from ..core.aero.partitioned import COMMIT, LoadRequest
     from ..core.aero.strips import StripMotion
 
+    if msg.kind == COMMIT:
+        return LoadRequest(COMMIT, int(msg.step), float(msg.time), 0.0, None, np.eye(3))
     R = frames.rotation_from_ros(np.frombuffer(msg.rotation, dtype=float).reshape(-1, 3, 3))
     motion = StripMotion(R=R, p=frames.vector_from_ros(_vec3(msg.position)),
                          v=frames.vector_from_ros(_vec3(msg.velocity)),

@@ -51,7 +51,8 @@ PARAMETERS = {
     "modes": 0,  # 0: FEM
     "about": "",  # modes about: undeformed | deformed ('' = the case's)
     "frame_prefix": "",
-    "wait_for_subscribers": 0,  # hold the first step until this many subscribers see beam/poses
+    "wait_for_subscribers": 0,  # hold the first publish until this many subscribers see beam/poses
+    "wait_for_all_topics": False,  # hold it until every output topic has a subscriber (a recorder)
     "aero_mode": "node",  # node: inflow owned by the aero node (partitioned); embedded: monolithic in-process
     "aero_timeout": 5.0,  # s of wall time for one aero reply
     "aero_startup_timeout": 30.0,  # s of wall time to wait for the aero node to appear
@@ -122,6 +123,7 @@ class SolverNode(Node):
         self.paused = False
         self.pending = 0
         self.failed: str | None = None
+        self.started = False
         self.reset()
 
     def _srv(self, action, text):
@@ -157,7 +159,14 @@ class SolverNode(Node):
         ev = self.system.evaluate(self.state.q, self.state.qd, self.state.u, self.state.pose, self.state.t,
                                   with_mass=False)
         self.out.update_gauges(self.state.t, ev)
-        self.publish(self.state, ev)
+        self._initial_ev = ev
+        if self.started:  # at start-up, run() publishes once the subscribers it waits for are there
+            self.publish_initial()
+
+    def publish_initial(self):
+        self.started = True
+        self.publish(self.state, self._initial_ev)
+        partitioned.commit(self.system, self.state.index, self.state.t)
 
     def _on_loads(self, msg):
         try:
@@ -196,6 +205,10 @@ class SolverNode(Node):
             self.get_logger().error(f"solver stopped: {e}")
             self._diagnose(level=2, message=f"solver stopped: {e}")
             return False
+        try:
+            partitioned.commit(self.system, self.state.index, self.state.t)
+        except partitioned.CouplingError as e:  # not answered: only a local inconsistency can raise
+            self.get_logger().error(f"aero commit: {e}")
         w1 = time.perf_counter()
         self.wall_step_s += w1 - w0
         self.iterations, self.residual = info.iterations, info.residual
@@ -287,7 +300,16 @@ def run(node: SolverNode):
     p = node.params
     while rclpy.ok() and node.pub_poses.get_subscription_count() < p["wait_for_subscribers"]:
         rclpy.spin_once(node, timeout_sec=0.05)
-    hold = p["wait_for_subscribers"] > 0
+    topics = list(node.pubs)
+    if node.link is not None:
+        topics.append("aero/state")  # published by the aero node, recorded all the same
+
+    def heard(t):
+        pub = node.pubs.get(t)
+        return (pub.get_subscription_count() if pub else node.count_subscribers(node.resolve_topic_name(t))) > 0
+
+    while rclpy.ok() and p["wait_for_all_topics"] and not all(heard(t) for t in topics):
+        rclpy.spin_once(node, timeout_sec=0.05)
     if p["pace"] == "lockstep" and p["lockstep_trigger"] == "command":
         # the controller must hear the initial state and be heard before the first period
         deadline = time.monotonic() + p["aero_startup_timeout"]
@@ -295,9 +317,7 @@ def run(node: SolverNode):
         while rclpy.ok() and time.monotonic() < deadline and not (
                 node.count_publishers(topic) > 0 and node.gauge_subscribers() > 0):
             rclpy.spin_once(node, timeout_sec=0.05)
-        hold = True
-    if hold:
-        node.publish(node.state, None)
+    node.publish_initial()
     wall0, sim0 = time.monotonic(), node.state.t
     node.wall_start = wall0  # the real-time factor counts from the first step, not from start-up
     while rclpy.ok() and not node.finished:

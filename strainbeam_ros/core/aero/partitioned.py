@@ -15,9 +15,10 @@ the structural sub-iterations, not an extra loop around them:
 At convergence the pair satisfies exactly the monolithic step's equations (both residuals
 vanish with the same discrete recursion), so the partitioned and the embedded solutions
 agree to the sub-iteration tolerance, and the condensed tangent keeps the number of
-exchanges per step that of the monolithic sub-iterations.  The aero side commits a step
-implicitly: the first request of step n+2 commits the last answered trial of step n+1 —
-the iterate the solver accepted is the last one it evaluated (integrators.generalized_alpha).
+exchanges per step that of the monolithic sub-iterations.  After every accepted step the
+solver sends COMMIT (not answered): the last answered trial is final — the iterate the
+solver accepts is the last one it evaluated (integrators.generalized_alpha).  The first
+trial of step n+2 commits step n+1 as well, so a lost COMMIT costs nothing but the report.
 """
 from __future__ import annotations
 
@@ -31,13 +32,14 @@ from ..integrators.generalized_alpha import AlphaParams
 from ..system import BeamSystem, Evaluation, Pose
 from .strips import AeroModel, StripMotion, tangent_blocks
 
-STATIC, INITIAL, STEP = 0, 1, 2
+STATIC, INITIAL, STEP, COMMIT = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
 class LoadRequest:
     """What the solver sends for one evaluation of the aerodynamics."""
-    kind: int  # STATIC (steady loads, lambda = 0), INITIAL (state at `step`), STEP (trial of `step` from step - 1)
+    kind: int  # STATIC (steady loads, lambda = 0), INITIAL (state at `step`), STEP (trial of `step` from step - 1),
+    # COMMIT (the last trial of `step` is final; motion may be None)
     step: int
     t: float  # time of the motion, s
     dt: float  # step size (STEP only)
@@ -112,8 +114,15 @@ class InflowServer:
         self.trial: InflowState | None = None
         self.last_evaluation = None  # AeroEvaluation of the last answer, for aero/state
 
-    def __call__(self, req: LoadRequest) -> StripLoads:
+    def __call__(self, req: LoadRequest) -> StripLoads | None:
         m = self.model
+        if req.kind == COMMIT:
+            if self.trial is not None and self.trial.step == req.step:
+                self.committed, self.trial = self.trial, None
+                return None
+            if self.committed is not None and self.committed.step == req.step:
+                return None
+            raise CouplingError(f"commit of step {req.step}, but no trial of it was answered")
         if req.kind == STATIC:
             ev = m.loads(req.motion, np.zeros(m.n_states), req.t, req.C_BG, req.deflections)
         elif req.kind == INITIAL:
@@ -134,6 +143,12 @@ class InflowServer:
     @property
     def latest(self) -> InflowState | None:
         return self.trial if self.trial is not None else self.committed
+
+
+def commit(system, step: int, t: float) -> None:
+    """Tell a partitioned system's aero side that step `step` (at time t) is accepted; no-op otherwise."""
+    if isinstance(system, PartitionedSystem):
+        system.provider(LoadRequest(COMMIT, step, t, 0.0, None, np.eye(3)))
 
 
 @dataclass(frozen=True)

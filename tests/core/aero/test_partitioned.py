@@ -50,7 +50,9 @@ def test_transient_follows_the_embedded_one_with_the_same_work(pair):
     n_step_calls = sum(1 for k in calls if k == pt.STEP)
     assert n_step_calls == sum(rp.iterations[1:])
     assert np.mean(rp.iterations[1:]) < np.mean(re.iterations[1:]) + 0.5
-    assert server.committed.step == steps - 1 and server.trial.step == steps
+    # every accepted step was committed: the aero side holds exactly the solver's last state
+    assert server.committed.step == steps and server.trial is None
+    assert server.committed.t == pytest.approx(rp.t[-1])
 
 
 def test_a_request_out_of_order_is_an_error_not_a_silent_restart(pair):
@@ -59,3 +61,5 @@ def test_a_request_out_of_order_is_an_error_not_a_silent_restart(pair):
     state, _ = ga.step(part, state, case.transient.dt, ga.AlphaParams(), pt.step_inputs(None, 1, 0.01))
     with pytest.raises(pt.CouplingError, match="no inflow state at step 4"):
         ga.step(part, state, 0.01, ga.AlphaParams(), pt.step_inputs(None, 5, 0.01))
+    with pytest.raises(pt.CouplingError, match="commit of step 7"):
+        pt.commit(part, 7, 0.07)
