@@ -443,3 +443,23 @@ def test_the_leading_stamp_is_read_from_raw_cdr_in_either_byte_order():
     be = b"\x00\x00\x00\x00" + (12).to_bytes(4, "big") + (345_678_901).to_bytes(4, "big")
     assert types.leading_stamp_ns(be) == t_ns
     assert types.leading_stamp_ns(b"\x00\x01\x00\x00\x01") is None  # too short
+
+
+@pytest.mark.parametrize("kw", [{"compression": "none"}, {"compression": "lz4"}, {"storage_preset": "zstd_small"},
+                                {"storage_preset": "zstd_fast"}], ids=lambda kw: next(iter(kw.values())))
+def test_every_compression_and_preset_reads_back_through_rosbags(tmp_path, kw):
+    from rosbags.rosbag2 import Reader
+
+    written = _write(tmp_path / "b", 5, chunk_size=8192, **kw)
+    with Reader(tmp_path / "b") as reader:
+        assert [bytes(raw) for _, _, raw in reader.messages()] == [w[3] for w in written]
+    want = {"none": "", "lz4": "lz4"}.get(kw.get("compression"), "zstd")
+    assert bag.bag_info(tmp_path / "b").compression == want
+
+
+def test_the_bag_library_imports_no_ros():
+    code = ("import sys, strainbeam_ros.io.bag\n"
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosidl_runtime_py', 'std_msgs')]\n"
+            "print(bad); sys.exit(1 if bad else 0)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
