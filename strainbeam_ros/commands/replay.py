@@ -1,7 +1,7 @@
 """`strainbeam replay BAG`: play a recorded bag into the ROS graph, as `ros2 bag play` does.
 
     strainbeam replay BAG [--rate R] [--loop] [--start-offset S] [--topics T ...] [--clock [HZ]]
-                          [--start-paused] [--delay D] [--ros-args ...]
+                          [--start-paused] [--delay D] [--wait-for-subscribers N] [--ros-args ...]
 
 The player is the node in ros/replay_node.py (`strainbeam_player`, services ~/pause, ~/resume,
 ~/toggle_paused, ~/set_rate, ~/seek); this module only parses options and reports bad input
@@ -30,6 +30,16 @@ def _number(positive: bool):
     return parse
 
 
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {n}")
+    return n
+
+
 def add_parser(sub) -> None:
     sp = sub.add_parser("replay", help="republish a recorded bag with its recorded timing (pause/resume/seek "
                                        "services, /clock from the bag)")
@@ -46,6 +56,9 @@ def add_parser(sub) -> None:
     sp.add_argument("--start-paused", action="store_true", help="wait for ~/resume (or ~/toggle_paused)")
     sp.add_argument("--delay", type=_number(False), default=0.0, metavar="D",
                     help="wait D wall seconds before playing (lets subscribers match)")
+    sp.add_argument("--wait-for-subscribers", type=_count, default=0, metavar="N",
+                    help="hold the first message until every played topic has N subscribers (a controller "
+                         "under test that starts later misses nothing)")
     sp.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
                     help="everything after it goes to ROS (remapping, namespace, log level)")
 
@@ -67,7 +80,7 @@ def run(args) -> int:
             node = rn.PlayerNode(bag=str(args.bag), rate=float(args.rate), loop=bool(args.loop),
                                  start_offset=float(args.start_offset), topics=list(args.topics) or [""],
                                  clock=float(args.clock), start_paused=bool(args.start_paused),
-                                 delay=float(args.delay))
+                                 delay=float(args.delay), wait_for_subscribers=int(args.wait_for_subscribers))
         except rn.ReplayError as e:  # a --ros-args -p override can still be bad
             raise CommandError(f"replay: {e}") from None
         print(rn.describe(node.plan, node.timeline.rate, node.loop), flush=True)

@@ -10,7 +10,8 @@ Services (as rosbag2's player):
   ~/seek                               strainbeam_msgs/Seek     (bag time to continue from)
 Parameters (PARAMETERS below): bag, rate, loop, start_offset (s of bag time skipped),
 topics (selection; empty = all), clock (Hz of /clock from the bag time; 0 = none),
-start_paused, delay (s of wall time before playing).  Run it as
+start_paused, delay (s of wall time before playing), wait_for_subscribers (hold the first
+message until every played topic has this many subscribers).  Run it as
 `strainbeam replay BAG ...` or `python -m strainbeam_ros.ros.replay_node --ros-args -p bag:=BAG ...`.
 
 Timing: a message of log time t is due at wall time wall0 + (t - bag0) / rate on the
@@ -51,6 +52,7 @@ PARAMETERS = {
     "clock": 0.0,  # Hz; 0: no /clock
     "start_paused": False,
     "delay": 0.0,  # s of wall time before playing (lets late subscribers match)
+    "wait_for_subscribers": 0,  # hold the first message until each played topic has this many
 }
 
 
@@ -273,7 +275,8 @@ def _close(it) -> None:
         close()
 
 
-def _stamp(ns: int):
+def clock_message(ns: int) -> Clock:
+    """/clock at bag time `ns`."""
     c = Clock()
     c.clock.sec, c.clock.nanosec = divmod(int(ns), 1_000_000_000)
     return c
@@ -292,6 +295,9 @@ class PlayerNode(Node):
         self.plan = plan(p["bag"], [t for t in p["topics"] if t], p["start_offset"], p["rate"], p["clock"])
         self.loop = bool(p["loop"])
         self.delay_s = _check_number("delay", p["delay"], positive=False)
+        self.wait_for = int(p["wait_for_subscribers"])
+        if self.wait_for < 0:
+            raise ReplayError(f"wait_for_subscribers must be >= 0, got {self.wait_for}")
         for topic, reason in self.plan.skipped:
             self.get_logger().warning(f"not replaying {topic}: {reason}")
         self.pubs = {t.topic: self.create_publisher(message_class(t.type_name), t.topic, t.qos)
@@ -305,8 +311,7 @@ class PlayerNode(Node):
         self.create_service(Seek, "~/seek", self._on_seek)
         self.timeline = Timeline(self.plan.start_ns, time.monotonic_ns(), float(p["rate"]),
                                  paused=bool(p["start_paused"]))
-        self.published = 0
-        self.loops = 0
+        self.published = 0  # messages sent (all passes)
         self.failed: str | None = None
         self.done = threading.Event()
         self._cond = threading.Condition()
@@ -321,9 +326,9 @@ class PlayerNode(Node):
             with self._cond:
                 action(time.monotonic_ns())
                 self._cond.notify_all()
-                state = "paused" if self.timeline.paused else "playing"
-                response.success = True
-                response.message = f"{text or state} at bag time {self._bag_s(self.timeline.bag_at(time.monotonic_ns()))}"
+                state = text or ("paused" if self.timeline.paused else "playing")
+                at = self.timeline.bag_at(time.monotonic_ns())
+                response.success, response.message = True, f"{state} at bag time {at / 1e9:.6g} s"
             return response
         return cb
 
@@ -355,9 +360,6 @@ class PlayerNode(Node):
         response.success, response.message = True, ""
         return response
 
-    def _bag_s(self, ns: int) -> str:
-        return f"{ns / 1e9:.6g} s"
-
     # the playing thread
 
     def start(self) -> None:
@@ -383,15 +385,25 @@ class PlayerNode(Node):
 
     def _play_loop(self) -> None:
         pl, tl, cond = self.plan, self.timeline, self._cond
+        it = self._open(pl.start_ns) if pl.tracks else iter(())
+        pending = next(it, None)  # read ahead: opening the file is not on the first message's time
         if self.delay_s:
             with cond:
                 cond.wait_for(lambda: self._stopping, timeout=self.delay_s)
-            with cond:
-                tl.anchor(tl.bag0, time.monotonic_ns())  # the bag starts after the delay
+        if self.wait_for:
+            # DDS drops what is sent before a subscriber has matched: wait for them (the
+            # subscribers discovering us is not enough, we must have discovered them)
+            pubs = list(self.pubs.values()) or [self.pub_clock]
+            while not self._stopping and any(p.get_subscription_count() < self.wait_for for p in pubs):
+                with cond:
+                    cond.wait(timeout=0.02)  # matching raises no event here: poll
+        with cond:
+            if self._stopping:
+                return
+            if not tl.paused and self._seek_to is None:
+                tl.anchor(tl.bag0, time.monotonic_ns())  # the bag starts now, after the waiting
         period = round(1e9 / pl.clock_hz) if pl.clock_hz else 0
         next_tick = time.monotonic_ns()
-        it = self._open(pl.start_ns) if pl.tracks else iter(())
-        pending = None
         while True:
             # one decision per pass under the lock, publishing included, so that a message is
             # never sent after a pause (or seek) has been answered
@@ -402,9 +414,11 @@ class PlayerNode(Node):
                 if self._seek_to is not None:
                     _close(it)
                     it = self._open(self._seek_to) if pl.tracks else iter(())
-                    self._seek_to, pending = None, None
+                    # read ahead now (while paused, too): finding the place in the file is
+                    # not on the time of the first message after the seek
+                    self._seek_to, pending = None, next(it, None)
                 if period and now >= next_tick:
-                    self.pub_clock.publish(_stamp(min(tl.bag_at(now), pl.bag_end_ns)))
+                    self.pub_clock.publish(clock_message(min(tl.bag_at(now), pl.bag_end_ns)))
                     next_tick += period
                     if next_tick <= now:  # fell behind (or was paused long): no burst of stale ticks
                         next_tick = now + period
@@ -427,7 +441,6 @@ class PlayerNode(Node):
                         _close(it)
                         it = self._open(pl.start_ns) if pl.tracks else iter(())
                         tl.anchor(pl.start_ns, end)
-                        self.loops += 1
                         continue
                 due = tl.wall_of(pending.log_time_ns)
                 if now >= due:

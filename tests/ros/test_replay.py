@@ -197,9 +197,9 @@ def test_replay_delivers_the_recorded_bytes_in_order_at_the_recorded_rate(bag, h
     path, recorded = bag
     domain = _domain()
     if how == "cli":
-        proc = spawn_cli(domain, path, "--start-paused", "--rate", str(rate))
+        proc = spawn_cli(domain, path, "--start-paused", "--rate", str(rate), "--wait-for-subscribers", "1")
     else:
-        proc = spawn_node(domain, f"bag:={path}", "start_paused:=true", f"rate:={rate}")
+        proc = spawn_node(domain, f"bag:={path}", "start_paused:=true", f"rate:={rate}", "wait_for_subscribers:=1")
     probe = Probe(domain)
     try:
         probe.wait_for_player(proc, list(TYPES))
@@ -250,7 +250,7 @@ def test_pause_resume_seek_and_set_rate(bag):
 
         # seek while paused: stays paused; after resume the next message is the first at or after that time
         target = T0 + 1_201 * MS
-        r = probe.call("seek", time=rn._stamp(target).clock)
+        r = probe.call("seek", time=rn.clock_message(target).clock)
         assert r.success and r.message == ""
         probe.spin(0.3)
         assert len(probe.got) == n1
@@ -265,12 +265,12 @@ def test_pause_resume_seek_and_set_rate(bag):
         # a bad rate and a time outside the bag are refused, and change nothing
         assert not probe.call("set_rate", rate=0.0).success
         assert not probe.call("set_rate", rate=float("nan")).success
-        r = probe.call("seek", time=rn._stamp(T0 + 10_000 * MS).clock)
+        r = probe.call("seek", time=rn.clock_message(T0 + 10_000 * MS).clock)
         assert not r.success and "outside" in r.message
         # backwards, faster: from 0.5 s to the end at rate 3
         n2 = len(probe.got)
         target = T0 + 500 * MS
-        assert probe.call("seek", time=rn._stamp(target).clock).success
+        assert probe.call("seek", time=rn.clock_message(target).clock).success
         r = probe.call("set_rate", rate=3.0)
         assert r.success and r.message == ""
         assert probe.call("resume").success
@@ -307,7 +307,7 @@ def test_topics_start_offset_loop_clock_and_qos(bag):
         probe.spin(0.4)
         assert 10 <= len([g for g in probe.got[n:] if g[0] == "/clock"]) <= 30  # 50 Hz x 0.4 s = 20
         clocks = [g for g in probe.got if g[0] == "/clock"]
-        assert {c[1] for c in clocks} == {wire(serialize_message(rn._stamp(T0 + 1_500 * MS)))}
+        assert {c[1] for c in clocks} == {wire(serialize_message(rn.clock_message(T0 + 1_500 * MS)))}
         assert [g for g in probe.got if g[0] != "/clock"] == []
         assert probe.node.get_clock().now().nanoseconds == T0 + 1_500 * MS  # a use_sim_time node follows it
         n0 = len(probe.got)
@@ -326,7 +326,8 @@ def test_topics_start_offset_loop_clock_and_qos(bag):
         assert played[k:k + len(sel)] == sel[:len(played) - k]
     ticks = [deserialize_message(d, Clock).clock for t, d, _, _ in got if t == "/clock"]
     ns = [c.sec * 1_000_000_000 + c.nanosec for c in ticks]
-    assert all(T0 + 1_500 * MS <= t <= T0 + 2_006 * MS for t in ns), [t for t in ns if not T0 + 1_500 * MS <= t <= T0 + 2_006 * MS]  # bag times of the played part
+    end = recorded[-1][1]  # the bag's last log time
+    assert [t for t in ns if not T0 + 1_500 * MS <= t <= end] == []  # bag times of the played part
     assert any(b < a for a, b in zip(ns, ns[1:]))  # it went back at the loop
     assert 35 <= len(ns) / 1.4 <= 65  # about 50 Hz, not the recorded 100 Hz
 
@@ -416,29 +417,32 @@ def test_a_controller_re_runs_against_a_recorded_flight(tmp_path):
             bag.write("/strain_gauges/root_torsion", t,
                       serialize_message(_stamp(StrainGauge(name="root_torsion", strain=eps, true_strain=eps,
                                                            valid=True), t)))
-            bag.write("/clock", t, serialize_message(rn._stamp(t)))
+            bag.write("/clock", t, serialize_message(rn.clock_message(t)))
             readings.append((t, eps))
     domain = _domain()
     env = _env(domain)
     ctrl = subprocess.Popen([sys.executable, "-m", "strainbeam_ros.ros.controller_node", "--ros-args", "-p",
                              "gauge:=root_torsion", "-p", "use_sim_time:=true"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    player = spawn_cli(domain, str(path), "--topics", "/strain_gauges/root_torsion", "--clock", "--start-paused")
     probe = Probe(domain, topics=())
     commands = []
     probe.node.create_subscription(JointState, "/control_surfaces/command", commands.append, 1000)
+    player = None
     try:
         probe.spin_until(lambda: probe.node.count_subscribers("/strain_gauges/root_torsion") >= 1
                          and probe.node.count_publishers("/control_surfaces/command") >= 1, what="the controller")
-        probe.wait_for_player(player, ["/strain_gauges/root_torsion", "/clock"])
         probe.spin(0.3)
-        assert probe.call("resume").success
+        # the player holds the first reading until the controller has matched it
+        player = spawn_cli(domain, str(path), "--topics", "/strain_gauges/root_torsion", "--clock",
+                           "--wait-for-subscribers", "1")
         code, out = probe.wait_exit(player)
         assert code == 0, out
         probe.spin(0.3)
     finally:
-        ctrl.send_signal(signal.SIGINT)
-        ctrl.wait(timeout=20)
+        for p in (player, ctrl):
+            if p is not None and p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                p.wait(timeout=20)
         probe.close()
     assert [c.header.stamp.sec * 1_000_000_000 + c.header.stamp.nanosec for c in commands] == [t for t, _ in readings]
     state, expected = sf.WashoutState(), []
