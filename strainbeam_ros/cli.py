@@ -25,6 +25,7 @@ import json
 import sys
 import time
 import warnings
+from pathlib import Path
 from dataclasses import replace
 from typing import Sequence
 
@@ -111,7 +112,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--modes", type=_count(0), default=None, metavar="K",
                     help="modal solution with the first K modes of the case's kinds (0: full FEM)")
     sp.add_argument("--out", default=None, metavar="DIR",
-                    help="write summary.json, timeseries.csv and result.npz into DIR")
+                    help="write summary.json, timeseries.csv, result.npz and a bag of every topic the "
+                         "nodes would publish (DIR/bag, rosbag2 MCAP) into DIR")
+    sp.add_argument("--aero", choices=("node", "embedded"), default="node",
+                    help="coupling of the inflow states: partitioned as with the aero node (default) or "
+                         "monolithic; the bag then equals a lock-step launch with the same --aero")
 
     sp = sub.add_parser("flutter", help="flutter speed and frequency from a speed sweep of the linearized "
                                         "structure + inflow (needs an aero section)")
@@ -305,8 +310,19 @@ def cmd_static(args) -> int:
     return EXIT_OK
 
 
+def _clear_old_bag(bag_dir: Path) -> None:
+    """Results in --out are replaced on a re-run; so is the bag, but only a folder that holds a bag."""
+    if bag_dir.is_dir():
+        names = {p.name for p in bag_dir.iterdir()}
+        if names and all(n == "metadata.yaml" or n.endswith(".mcap") for n in names):
+            import shutil
+
+            shutil.rmtree(bag_dir)
+
+
 def cmd_simulate(args) -> int:
     from .core.solvers import simulate
+    from .io.bag import BagWriteError
     from .io.results import result_arrays, write_results
 
     path, case = _load(args)
@@ -317,11 +333,37 @@ def cmd_simulate(args) -> int:
     system, modes, idx = _system(case, args)
     info = _solver_info(system, modes, idx)
     free = system.n_body > 0
+    server = None
+    if case.aero is not None and args.aero == "node":
+        from .core.aero import partitioned
+        from .core.integrators import generalized_alpha as ga
+
+        tr = case.transient
+        server = partitioned.InflowServer(system.aero, ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance))
+        aero_model = system.aero
+        system = partitioned.partition(system, server)
+    else:
+        aero_model = system.aero
     bar = _Progress(not args.json, case.name)
+    sink = None
     try:
-        res = simulate(case, system, duration, dt, progress=bar)
+        if args.out is not None:
+            from .ros.offline import BagSink
+
+            bag_dir = Path(args.out) / "bag"
+            _clear_old_bag(bag_dir)
+            try:
+                sink = BagSink(case, system, aero_model, server, bag_dir)
+            except BagWriteError as e:
+                raise OutputError(str(e)) from None
+        try:
+            res = simulate(case, system, duration, dt, progress=bar, on_step=None if sink is None else sink.on_step)
+        except BagWriteError as e:
+            raise OutputError(f"recording stopped the run: {e}") from None
     finally:
         bar.close()
+        if sink is not None:
+            sink.bag.close()
 
     meta = {**info, "dt": dt, "duration": duration, "case_file": str(path),
             "overrides": list(args.overrides), "about": args.about or case.modal.about}

@@ -203,7 +203,10 @@ def outputs(system: BeamSystem, s: ga.State, tip_node: int, ev=None):
 
 
 def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: float | None = None,
-             progress: Callable[[float], None] | None = None, record_nodes: bool = True) -> TransientResult:
+             progress: Callable[[float], None] | None = None, record_nodes: bool = True,
+             on_step: Callable[[ga.State, ga.StepInfo | None], None] | None = None) -> TransientResult:
+    """The transient loop.  `on_step(state, info)` sees every state (info None for the initial one),
+    e.g. to write it to a bag; an exception it raises stops the run."""
     tr = case.transient
     duration = tr.duration if duration is None else duration
     dt = tr.dt if dt is None else dt
@@ -232,11 +235,15 @@ def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: 
 
     s = initial(system, case)
     record(s, 0)
+    if on_step is not None:
+        on_step(s, None)
     try:
         for s, info in trajectory(system, s, dt, n_steps, params):
             res.steps += 1
             if s.index % tr.output_every == 0:
                 record(s, info.iterations, info.evaluation)
+            if on_step is not None:
+                on_step(s, info)
             if progress is not None:
                 progress(s.t / duration)
     except ga.ConvergenceError as e:
