@@ -78,6 +78,7 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
     nodes = []
     if record:
         nodes.append(("recorder", "strainbeam_ros.ros.recorder_node", {"output": record}))
+        params["wait_for_all_topics"] = True  # the bag starts with the initial state
     if viz:
         nodes.append(("rerun_bridge", "strainbeam_ros.ros.rerun_bridge", {}))
     if controller:

@@ -1,0 +1,154 @@
+"""Benchmarks of the ROS graph on the 25 m/s LCO case (hale_wing_aero), medians of --repeat runs.
+
+1. Real-time factor through the graph: solver + aero node (own processes, partitioned
+   coupling, every topic published every step), pace fast, against the embedded core loop
+   (solvers.simulate, no ROS) on the same simulated interval.  From the solver's final
+   /diagnostics: wall time in the stepper (aero exchanges included), in building and
+   publishing messages, the aero round trips (count, mean wait).
+2. Control-command latency (lock-step on commands, the example controller in its own
+   process): wall time from a gauge reading leaving the solver to the controller's command
+   for it arriving (turnaround), and from that command to the first pose of the step it
+   drives; in sim time the command for t_k acts over [t_k, t_k+1].
+
+    .venv/bin/python benchmarks/graph_benchmark.py [--duration 20] [--repeat 3]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+
+def _env(domain):
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                OPENBLAS_NUM_THREADS="1")
+
+
+def _spawn(env, module, *params):
+    args = [sys.executable, "-m", f"strainbeam_ros.ros.{module}", "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _graph(domain, duration, case="hale_wing_aero", controller=False):
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseArray
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from strainbeam_msgs.msg import StrainGauge
+
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    env = _env(domain)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    procs = []
+    try:
+        node = rclpy.create_node("bench_probe", context=ctx)
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+        diags, gauge_at, cmd_at, pose_at = [], {}, {}, {}
+
+        def ns(m):
+            return m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+
+        node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, qos)
+        node.create_subscription(PoseArray, "beam/poses", lambda m: pose_at.setdefault(ns(m), time.perf_counter()),
+                                 qos)
+        if controller:
+            node.create_subscription(StrainGauge, "strain_gauges/root_torsion",
+                                     lambda m: gauge_at.setdefault(ns(m), time.perf_counter()), qos)
+            node.create_subscription(JointState, "control_surfaces/command",
+                                     lambda m: cmd_at.setdefault(ns(m), time.perf_counter()), qos)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        procs.append(_spawn(env, "aero_node", f"case:={case}"))
+        params = [f"case:={case}", f"duration:={duration}", "wait_for_subscribers:=1"]
+        if controller:
+            procs.append(_spawn(env, "controller_node"))
+            params += ["pace:=lockstep", "lockstep_trigger:=command"]
+        solver = _spawn(env, "solver_node", *params)
+        procs.append(solver)
+        while solver.poll() is None:
+            ex.spin_once(timeout_sec=0.01)
+        for _ in range(50):
+            ex.spin_once(timeout_sec=0.02)
+        final = [d for d in diags if d.status[0].message == "finished"]
+        kv = {k.key: k.value for k in (final or diags)[-1].status[0].values}
+        out = {"kv": kv}
+        if controller:
+            dt_ns = 10_000_000
+            turn = [cmd_at[k] - gauge_at[k] for k in cmd_at if k in gauge_at]
+            effect = [pose_at[k + dt_ns] - cmd_at[k] for k in cmd_at if k + dt_ns in pose_at]
+            out["turnaround_ms"] = 1e3 * statistics.median(turn)
+            out["effect_ms"] = 1e3 * statistics.median(effect)
+        return out
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.terminate()
+                p.wait(timeout=10)
+        rclpy.shutdown(context=ctx)
+
+
+def _embedded(duration):
+    from strainbeam_ros.config import load_case, resolve_case_path
+    from strainbeam_ros.core import solvers
+
+    case = load_case(resolve_case_path("hale_wing_aero"))
+    system, _, _ = solvers.build_system(case)
+    s = solvers.initial(system, case)  # the static start is not part of the stepping time
+    t0 = time.perf_counter()
+    from strainbeam_ros.core.integrators import generalized_alpha as ga
+
+    tr = case.transient
+    p = ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance)
+    for s, _ in solvers.trajectory(system, s, tr.dt, int(round(duration / tr.dt)), p):
+        pass
+    return duration / (time.perf_counter() - t0)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--repeat", type=int, default=3)
+    a = ap.parse_args()
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    domain = 150 + os.getpid() % 50
+    rows = []
+    for i in range(a.repeat):
+        g = _graph(domain + i, a.duration)["kv"]
+        steps = int(g["step"])
+        rows.append({
+            "rtf_graph": float(g["real_time_factor"]),
+            "rtf_core": _embedded(a.duration),
+            "step_ms": 1e3 * float(g["wall_step_s"]) / steps,
+            "publish_ms": 1e3 * float(g["wall_publish_s"]) / steps,
+            "exchanges_per_step": int(g["aero_exchanges"]) / steps,
+            "aero_wait_ms": 1e3 * float(g["aero_wait_s"]) / max(int(g["aero_exchanges"]), 1),
+        })
+    lat = [_graph(domain + 10 + i, min(a.duration, 5.0), "hale_wing_flap", controller=True) for i in range(a.repeat)]
+
+    def med(k):
+        return statistics.median(r[k] for r in rows)
+
+    print(f"graph benchmark, hale_wing_aero 25 m/s LCO, {a.duration:g} s simulated, median of {a.repeat}")
+    print(f"  real-time factor through the graph (solver + aero node, all topics): {med('rtf_graph'):.3f}")
+    print(f"  real-time factor of the embedded core loop (no ROS):                 {med('rtf_core'):.3f}")
+    print(f"  per step: stepper {med('step_ms'):.2f} ms (aero round trips {med('exchanges_per_step'):.2f} x "
+          f"{med('aero_wait_ms'):.3f} ms), publishing {med('publish_ms'):.2f} ms")
+    print(f"  command latency (lock-step, example controller): gauge -> command "
+          f"{statistics.median(x['turnaround_ms'] for x in lat):.2f} ms wall; command -> pose of the step it "
+          f"drives {statistics.median(x['effect_ms'] for x in lat):.2f} ms wall; 1 step (10 ms) of sim time")
+
+
+if __name__ == "__main__":
+    main()

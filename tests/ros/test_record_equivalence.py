@@ -1,0 +1,89 @@
+"""A recorded lock-step launch (solver + aero node + recorder, real DDS) and `strainbeam simulate
+--out` (no graph) hold the same topics, types, log times and messages, equal in every field
+(floats bit for bit).
+
+The raw CDR is not byte-identical: what the DDS writer puts on the wire (and the recorder
+stores) differs from rclpy.serialization.serialize_message of the same message in alignment
+padding (e.g. BeamState 5660 vs 5668 bytes; padding bytes not zeroed); both decode to equal
+messages, which is what is compared."""
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from rclpy.serialization import deserialize_message  # noqa: E402
+from strainbeam_msgs.srv import StepN  # noqa: E402
+
+from strainbeam_ros.io.bag import bag_info, read_messages  # noqa: E402
+
+STEPS = 12
+DATA_TOPICS_EXCLUDED = {"/aero/motion", "/aero/loads", "/diagnostics", "/rosout", "/parameter_events"}
+
+
+def _domain():
+    return 20 + (os.getpid() * 17 + int(time.time() * 1000)) % 200
+
+
+def _msg_class(type_name):
+    import importlib
+
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def _by_topic(bag):
+    out = {}
+    for m in read_messages(bag):
+        if m.topic not in DATA_TOPICS_EXCLUDED:
+            out.setdefault(m.topic, []).append((m.log_time_ns, m.type_name, m.data))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def test_recorded_launch_equals_offline_bag(tmp_path):
+    domain = _domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_PYTHON_CHECK_FIELDS="1", OPENBLAS_NUM_THREADS="1")
+    duration = STEPS * 0.01
+    launched = tmp_path / "launched"
+    cli = [sys.executable, "-m", "strainbeam_ros.cli"]
+    proc = subprocess.Popen(cli + ["launch", "hale_wing_aero", "--pace", "lockstep", "--duration", str(duration),
+                                   "--record", str(launched)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node("stepper", context=ctx)
+        client = node.create_client(StepN, "/strainbeam_solver/step_n")
+        assert client.wait_for_service(timeout_sec=90), "solver service never appeared"
+        # the solver publishes its initial state once the recorder hears every topic; step after that
+        time.sleep(2.0)
+        fut = client.call_async(StepN.Request(steps=STEPS))
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.spin_until_future_complete(fut, timeout_sec=30)
+        assert fut.result() is not None and fut.result().success
+        out, _ = proc.communicate(timeout=240)
+        assert proc.returncode == 0, out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        rclpy.shutdown(context=ctx)
+    offline = tmp_path / "offline"
+    r = subprocess.run(cli + ["simulate", "hale_wing_aero", "--duration", str(duration), "--out", str(offline)],
+                       env=env, capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr
+    assert bag_info(launched).finalized
+    a, b = _by_topic(launched), _by_topic(offline / "bag")
+    assert set(a) == set(b)
+    assert "/aero/state" in a and "/strain_gauges/root_bending" in a
+    for topic in a:
+        assert len(a[topic]) == STEPS + 1, topic  # the initial state and every step
+        assert [x[:2] for x in a[topic]] == [x[:2] for x in b[topic]], topic  # log times and types
+        cls = _msg_class(a[topic][0][1])
+        for (_, _, rec), (_, _, off) in zip(a[topic], b[topic]):
+            assert rec[:2] == off[:2]  # the same CDR encapsulation (little-endian XCDR1)
+            assert deserialize_message(rec, cls) == deserialize_message(off, cls), topic
