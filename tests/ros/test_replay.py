@@ -4,6 +4,7 @@ A probe in this process subscribes raw (the bytes as they travel) with message i
 publisher's send time (`source_timestamp`) gives the player's order and timing, and the
 arrival time gives what a subscriber sees.
 """
+import itertools
 import os
 import signal
 import statistics
@@ -34,8 +35,29 @@ TYPES = {"/strain_gauges": StrainGaugeArray, "/beam/poses": PoseArray, "/clock":
 PLAYER = "/strainbeam_player"
 
 
+_DOMAINS = itertools.count()
+_PROCS = []  # every process a test started, ended at its teardown
+
+
 def _domain():
-    return 20 + (os.getpid() + int(time.time() * 1000)) % 200
+    """A DDS domain for one test: the project's other DDS tests draw theirs from 20..219 (and may run
+    at the same time), these take 220..232, distinct within a run."""
+    return 220 + (os.getpid() + next(_DOMAINS)) % 13
+
+
+@pytest.fixture(autouse=True)
+def _end_processes():
+    """A failed assertion must not leave a player (a looping one never ends) or a controller behind."""
+    yield
+    while _PROCS:
+        p = _PROCS.pop()
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
 
 
 def _stamp(msg, t):
@@ -94,16 +116,21 @@ def _env(domain):
                 ROS_PYTHON_CHECK_FIELDS="1")
 
 
+def _spawn(domain, cmd):
+    p = subprocess.Popen(cmd, env=_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    _PROCS.append(p)
+    return p
+
+
 def spawn_cli(domain, *args):
-    return subprocess.Popen([sys.executable, "-m", "strainbeam_ros.cli", "replay", *args], env=_env(domain),
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return _spawn(domain, [sys.executable, "-m", "strainbeam_ros.cli", "replay", *args])
 
 
 def spawn_node(domain, *params):
     cmd = [sys.executable, "-m", "strainbeam_ros.ros.replay_node", "--ros-args"]
     for p in params:
         cmd += ["-p", p]
-    return subprocess.Popen(cmd, env=_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return _spawn(domain, cmd)
 
 
 class Probe:
@@ -420,14 +447,11 @@ def test_a_controller_re_runs_against_a_recorded_flight(tmp_path):
             bag.write("/clock", t, serialize_message(rn.clock_message(t)))
             readings.append((t, eps))
     domain = _domain()
-    env = _env(domain)
-    ctrl = subprocess.Popen([sys.executable, "-m", "strainbeam_ros.ros.controller_node", "--ros-args", "-p",
-                             "gauge:=root_torsion", "-p", "use_sim_time:=true"], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    _spawn(domain, [sys.executable, "-m", "strainbeam_ros.ros.controller_node", "--ros-args", "-p",
+                    "gauge:=root_torsion", "-p", "use_sim_time:=true"])
     probe = Probe(domain, topics=())
     commands = []
     probe.node.create_subscription(JointState, "/control_surfaces/command", commands.append, 1000)
-    player = None
     try:
         probe.spin_until(lambda: probe.node.count_subscribers("/strain_gauges/root_torsion") >= 1
                          and probe.node.count_publishers("/control_surfaces/command") >= 1, what="the controller")
@@ -439,10 +463,6 @@ def test_a_controller_re_runs_against_a_recorded_flight(tmp_path):
         assert code == 0, out
         probe.spin(0.3)
     finally:
-        for p in (player, ctrl):
-            if p is not None and p.poll() is None:
-                p.send_signal(signal.SIGINT)
-                p.wait(timeout=20)
         probe.close()
     assert [c.header.stamp.sec * 1_000_000_000 + c.header.stamp.nanosec for c in commands] == [t for t, _ in readings]
     state, expected = sf.WashoutState(), []
