@@ -7,6 +7,7 @@ stores) differs from rclpy.serialization.serialize_message of the same message i
 padding (e.g. BeamState 5660 vs 5668 bytes; padding bytes not zeroed); both decode to equal
 messages, which is what is compared."""
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -69,8 +70,12 @@ def test_recorded_launch_equals_offline_bag(tmp_path):
         out, _ = proc.communicate(timeout=240)
         assert proc.returncode == 0, out
     finally:
-        if proc.poll() is None:
-            proc.kill()
+        if proc.poll() is None:  # the launcher stops its nodes on SIGINT; SIGKILL would orphan them
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
         rclpy.shutdown(context=ctx)
     offline = tmp_path / "offline"
     r = subprocess.run(cli + ["simulate", "hale_wing_aero", "--duration", str(duration), "--out", str(offline)],
