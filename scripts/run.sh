@@ -1,10 +1,17 @@
 #!/usr/bin/env bash
-# scripts/run.sh — main job: bootstrap .venv/ (if needed), then run the
-# reference cantilever case. Extra arguments are passed on to `strainbeam`.
-# stdout belongs to strainbeam (JSON); bootstrap progress goes to stderr.
+# scripts/run.sh — main job: bootstrap .venv/ (if needed), then launch the service on the
+# paper's HALE wing at 25 m/s (config/cases/hale_wing_aero.yaml: solver node + aero node in
+# their own processes, every topic recorded into runs/hale_wing_aero-<time>/, a
+# rosbag2-compatible MCAP bag). Extra arguments go to `strainbeam launch`, e.g.
+#   scripts/run.sh --duration 10 --pace realtime
+# Ctrl-C stops every node and finalizes the bag.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 "$ROOT/scripts/bootstrap.sh"
-exec "$ROOT/.venv/bin/strainbeam" simulate config/cases/cantilever_1m.yaml \
-    --out runs/cantilever_1m "$@"
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
+# keep the demo graph on this host unless the caller chose otherwise
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+OUT="runs/hale_wing_aero-$(date +%Y%m%d-%H%M%S)"
+mkdir -p runs
+exec "$ROOT/.venv/bin/strainbeam" launch config/cases/hale_wing_aero.yaml --record "$OUT" "$@"
