@@ -400,8 +400,8 @@ class PlayerNode(Node):
         with cond:
             if self._stopping:
                 return
-            if not tl.paused and self._seek_to is None:
-                tl.anchor(tl.bag0, time.monotonic_ns())  # the bag starts now, after the waiting
+            if not tl.paused:
+                tl.anchor(tl.bag0, time.monotonic_ns())  # the bag (or a seek's time) starts now
         period = round(1e9 / pl.clock_hz) if pl.clock_hz else 0
         next_tick = time.monotonic_ns()
         while True:
