@@ -28,6 +28,11 @@ setup(
         'console_scripts': [
             'strainbeam = strainbeam_ros.cli:main',
             'solver_node = strainbeam_ros.ros.solver_node:main',
+            'aero_node = strainbeam_ros.ros.aero_node:main',
+            'controller_node = strainbeam_ros.ros.controller_node:main',
+            'recorder_node = strainbeam_ros.ros.recorder_node:main',
+            'replay_node = strainbeam_ros.ros.replay_node:main',
+            'rerun_bridge = strainbeam_ros.ros.rerun_bridge:main',
         ],
     },
 )

@@ -127,9 +127,11 @@ def test_node_mode_lco_matches_the_embedded_lco():
     z = np.array([tips[s][2] for s in stamps])
     assert t[-1] == pytest.approx(duration)
     assert len(t) == int(duration / 0.02) + 1  # every published step arrived
-    t_ref, p_ref = _embedded(duration)
+    from lco_reference import run  # the embedded run the paper validation uses (computed once)
+
+    t_ref, d_ref, _ = run()
     amp, f = _lco(t, z)
-    amp_ref, f_ref = _lco(t_ref[::2], p_ref[::2, 2])
+    amp_ref, f_ref = _lco(t_ref[::2], d_ref[::2, 2])
     assert amp_ref > 0.2  # the wing is in its limit cycle
     assert amp == pytest.approx(amp_ref, rel=0.02)
     assert f == pytest.approx(f_ref, rel=0.02)

@@ -3,26 +3,11 @@
 Each run simulates the paper's 100 s from the static aeroelastic state (seeded by a 1 cm/s
 tip velocity along the first mode, transient.perturbation), 20 elements, 120 inflow states.
 """
-import functools
-import pathlib
-
 import numpy as np
 import pytest
+from lco_reference import run
 
-from strainbeam_ros.config import load_case
-from strainbeam_ros.core import solvers
-
-CASE = pathlib.Path(__file__).resolve().parents[3] / "config" / "cases" / "hale_wing_aero.yaml"
 PAPER_MAX_TIP_VELOCITY = 6.27  # m/s, paper Figs. 19 and 22
-
-
-@functools.lru_cache(maxsize=None)
-def run(modes=None, about="undeformed"):
-    case = load_case(CASE)
-    system, _, _ = solvers.build_system(case, modes=modes, about=about)
-    r = solvers.simulate(case, system, record_nodes=False)
-    assert r.error is None, r.error
-    return np.array(r.t), np.array(r.tip_displacement), np.array(r.tip_velocity)
 
 
 def lco(t, d, start=85.0, periods=20):
