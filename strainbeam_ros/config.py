@@ -150,6 +150,7 @@ SCHEMA: dict = {
         "gust": {"amplitude": LEAF, "length": LEAF, "start": LEAF},
         "turbulence": {"sigma": LEAF, "length_scale": LEAF, "seed": LEAF, "sample_dt": LEAF},
         "tip_loss": LEAF,
+        "wind_input": LEAF,
     },
 }
 
@@ -747,7 +748,8 @@ class _V:
                                                 positive=True))
         return Aero(speed=speed, density=rho, chord=chord, reference_axis=ref, members=tuple(lifting),
                     inflow_states=N, control_surfaces=tuple(surfaces), gust=gust, turbulence=turb,
-                    tip_loss=self.boolean(raw.get("tip_loss"), "aero.tip_loss", False))
+                    tip_loss=self.boolean(raw.get("tip_loss"), "aero.tip_loss", False),
+                    wind_input=self.boolean(raw.get("wind_input"), "aero.wind_input", False))
 
 
 def _join(key: str, sub) -> str:

@@ -207,6 +207,7 @@ class Aero:
     turbulence: Turbulence = field(default_factory=Turbulence)
     # finite-span correction of each strip's loads, F = (2/pi) acos(exp(-(pi/2)(L - s)/b)), off by default
     tip_loss: bool = False
+    wind_input: bool = False  # accept a uniform wind (m/s, in G) as a run-time input ("wind" in inputs)
 
 
 @dataclass(frozen=True)

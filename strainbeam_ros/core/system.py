@@ -170,7 +170,8 @@ class BeamSystem:
         aev = None
         if self.aero is not None:
             aev = self.aero.evaluate(k, beta, lam, t, C_BG, acc0 if dynamic else None, dynamic=dynamic,
-                                     deflections=None if inputs is None else inputs.get("deflections"))
+                                     deflections=None if inputs is None else inputs.get("deflections"),
+                                     wind=None if inputs is None else inputs.get("wind"))
             QFa, QBa = stc.node_loads_generalized(k, aev.node_forces, aev.node_moments)
             R_F = R_F + QFa
             R_B = R_B + QBa

@@ -12,6 +12,8 @@ Parameters (PARAMETERS, with their defaults): the same `case` and `overrides` as
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import rclpy
 import rclpy.executors
@@ -53,11 +55,24 @@ class AeroNode(Node):
         self.pub_loads = self.create_publisher(messages_type("StripLoads"), "aero/loads", COUPLING_QOS)
         self.pub_state = self.create_publisher(messages_type("AeroState"), "aero/state", 10)
         self.create_subscription(messages_type("StripMotion"), "aero/motion", self._on_motion, COUPLING_QOS)
+        self.wind = None  # (start time ns, wind in G): this node owns the aerodynamics, so it applies it
+        if self.case.aero.wind_input:
+            from geometry_msgs.msg import Vector3Stamped
+
+            self.create_subscription(Vector3Stamped, "wind/command", self._on_wind, 10)
         self.answered = 0
         self._published_step = None
 
+    def _on_wind(self, msg):
+        try:
+            self.wind = messages.wind_from_msg(msg)
+        except messages.CommandError as e:
+            self.get_logger().warn(f"rejected wind: {e}", throttle_duration_sec=1.0)
+
     def _on_motion(self, msg):
         req = messages.load_request(msg)
+        if self.wind is not None and req.motion is not None and self.wind[0] <= int(round(req.t * 1e9)):
+            req = replace(req, wind=self.wind[1])
         try:
             loads = self.server(req)
         except pt.CouplingError as e:

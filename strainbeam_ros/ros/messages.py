@@ -256,3 +256,14 @@ def applied_loads_from_msg(msg, stations: dict) -> list:
             f, m = frames.vector_from_ros(f), frames.vector_from_ros(m)
         out.append(AppliedLoad(mi, s, tuple(f), tuple(m), bool(ld.follower)))
     return out
+
+
+def wind_from_msg(msg) -> tuple[int, np.ndarray]:
+    """geometry_msgs/Vector3Stamped (world frame, REP-103 axes, m/s) -> (start time ns, wind in G).
+    Rejects NaN/Inf and frames other than the world frame (or empty)."""
+    v = np.array([msg.vector.x, msg.vector.y, msg.vector.z], float)
+    if not np.all(np.isfinite(v)):
+        raise CommandError("non-finite wind")
+    if msg.header.frame_id and not msg.header.frame_id.endswith(frames.WORLD_FRAME):
+        raise CommandError(f"wind must be given in the world frame, got frame {msg.header.frame_id!r}")
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, frames.vector_from_ros(v)

@@ -27,6 +27,7 @@ import time
 import numpy as np
 import rclpy
 from rclpy.node import Node
+from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import JointState
 from diagnostic_msgs.msg import DiagnosticArray
 from std_srvs.srv import Trigger
@@ -105,6 +106,9 @@ class SolverNode(Node):
         self.create_service(SetRate, "~/set_rate", self._on_set_rate)
         self.create_subscription(JointState, "control_surfaces/command", self._on_command, 10)
         self.create_subscription(ExternalLoadArray, "loads/external", self._on_loads, 10)
+        self.wind = None  # (start time ns, wind in G) from wind/command
+        if self.case.aero is not None and self.case.aero.wind_input:
+            self.create_subscription(Vector3Stamped, "wind/command", self._on_wind, 10)
         self.stations = _stations(self.case)
         self.create_service(Trigger, "~/pause", self._srv(lambda: setattr(self, "paused", True), "paused"))
         self.create_service(Trigger, "~/resume", self._srv(lambda: setattr(self, "paused", False), "resumed"))
@@ -178,6 +182,14 @@ class SolverNode(Node):
             return
         self.applied = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, loads)
 
+    def _on_wind(self, msg):
+        try:
+            self.wind = messages.wind_from_msg(msg)
+        except messages.CommandError as e:
+            self.rejected += 1
+            self.get_logger().warn(f"rejected wind: {e}", throttle_duration_sec=1.0)
+            self._diagnose(level=1, message=f"rejected wind: {e}")
+
     def _on_command(self, msg: JointState):
         try:
             self.deflections.update(messages.deflections_from_joint_state(msg, self.surfaces))
@@ -225,6 +237,8 @@ class SolverNode(Node):
             out["deflections"] = dict(self.deflections)
         if self.applied and self.applied[0] <= int(round(t_next * 1e9)):
             out["applied_loads"] = self.applied[1]
+        if self.wind is not None and self.wind[0] <= int(round(t_next * 1e9)):
+            out["wind"] = self.wind[1]  # the aero node applies its own copy in node mode
         return out or None
 
     def publish(self, s: ga.State, ev):

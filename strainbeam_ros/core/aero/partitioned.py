@@ -46,6 +46,7 @@ class LoadRequest:
     motion: StripMotion
     C_BG: np.ndarray  # (3, 3) attitude of the body frame
     deflections: dict | None = None  # {surface: (delta, delta_dot)}
+    wind: np.ndarray | None = None  # uniform wind in G, m/s (cases with aero.wind_input)
 
 
 @dataclass(frozen=True)
@@ -71,7 +72,7 @@ class CouplingError(RuntimeError):
 def inflow_initial(model: AeroModel, req: LoadRequest, lam0: np.ndarray | None = None):
     """lambda_0 (zero by default) and lambda_dot_0 from Eq. 14 at the initial motion."""
     lam = np.zeros(model.n_states) if lam0 is None else np.asarray(lam0, float)
-    ev = model.loads(req.motion, lam, req.t, req.C_BG, req.deflections)
+    ev = model.loads(req.motion, lam, req.t, req.C_BG, req.deflections, req.wind)
     lam_dot = _solve_rates(model, ev, np.zeros(model.n_states), 0.0)
     return InflowState(req.step, req.t, lam, lam_dot, lam_dot.copy()), ev
 
@@ -95,11 +96,11 @@ def inflow_trial(model: AeroModel, base: InflowState, req: LoadRequest, params: 
     h = req.dt
     gp = h * g * (1 - af) / (1 - am)
     lam_pred = base.lam + h * (1 - g) * base.a + h * g * (af * base.lam_dot - am * base.a) / (1 - am)
-    ev = model.loads(req.motion, lam_pred, req.t, req.C_BG, req.deflections)
+    ev = model.loads(req.motion, lam_pred, req.t, req.C_BG, req.deflections, req.wind)
     lam_dot = _solve_rates(model, ev, lam_pred, gp)
     lam = lam_pred + gp * lam_dot
     a = ((1 - af) * lam_dot + af * base.lam_dot - am * base.a) / (1 - am)
-    ev = model.loads(req.motion, lam, req.t, req.C_BG, req.deflections)
+    ev = model.loads(req.motion, lam, req.t, req.C_BG, req.deflections, req.wind)
     return InflowState(req.step, req.t, lam, lam_dot, a), ev
 
 
@@ -124,7 +125,7 @@ class InflowServer:
                 return None
             raise CouplingError(f"commit of step {req.step}, but no trial of it was answered")
         if req.kind == STATIC:
-            ev = m.loads(req.motion, np.zeros(m.n_states), req.t, req.C_BG, req.deflections)
+            ev = m.loads(req.motion, np.zeros(m.n_states), req.t, req.C_BG, req.deflections, req.wind)
         elif req.kind == INITIAL:
             self.committed, ev = inflow_initial(m, req)
             self.trial = None
@@ -164,6 +165,7 @@ class CoupledEvaluation(Evaluation):
     """An Evaluation whose aerodynamic loads come from the provider, at every residual."""
     exchange: Exchange | None = None
     deflections: dict | None = None
+    wind: np.ndarray | None = None
 
     def residual(self, x: np.ndarray) -> np.ndarray:
         psys: PartitionedSystem = self.system
@@ -173,7 +175,8 @@ class CoupledEvaluation(Evaluation):
         ex = self.exchange or Exchange(INITIAL, 0)
         acc = self.h_acc0 + self.kin.h_rates(base.eps_rate(x[:nq]), x[nq:nq + nb] if nb else None)
         motion = psys.model.strip_motion(self.kin, self.beta, acc)
-        loads = psys.provider(LoadRequest(ex.kind, ex.step, self.t, ex.dt, motion, self.C_BG, self.deflections))
+        loads = psys.provider(LoadRequest(ex.kind, ex.step, self.t, ex.dt, motion, self.C_BG, self.deflections,
+                                          self.wind))
         Q, QB = stc.node_loads_generalized(self.kin, psys.model._lump(loads.force), psys.model._lump(loads.moment))
         return r - base.stack(base.project(Q), QB, np.zeros(0))
 
@@ -204,16 +207,17 @@ class PartitionedSystem:
         base = self.structure
         ev = base.evaluate(q, qd, u, pose, t, load_scale, with_mass, dynamic, inputs)
         defl = None if inputs is None else inputs.get("deflections")
+        wind = None if inputs is None else inputs.get("wind")
         if not dynamic:
             # steady loads at lambda = 0 belong in f (the static solver reads f only)
             motion = self.model.strip_motion(ev.kin, ev.beta, None, dynamic=False)
-            loads = self.provider(LoadRequest(STATIC, 0, t, 0.0, motion, ev.C_BG, defl))
+            loads = self.provider(LoadRequest(STATIC, 0, t, 0.0, motion, ev.C_BG, defl, wind))
             Q, QB = stc.node_loads_generalized(ev.kin, self.model._lump(loads.force),
                                                self.model._lump(loads.moment))
             f = ev.f - base.stack(base.project(Q), QB, np.zeros(0))
             return _copy(ev, Evaluation, f=f, system=self)
         ex = None if inputs is None else inputs.get("coupling")
-        return _copy(ev, CoupledEvaluation, system=self, exchange=ex, deflections=defl)
+        return _copy(ev, CoupledEvaluation, system=self, exchange=ex, deflections=defl, wind=wind)
 
     def iteration_matrix(self, ev, gp: float, bp: float) -> np.ndarray:
         """Structural M + g'C + b'K plus the aero tangent with the inflow eliminated (Schur complement),
@@ -225,7 +229,7 @@ class PartitionedSystem:
         S[:nq, :nq] += gp * base.C_q + bp * base.K_q
         m = self.model
         aev = m.evaluate(ev.kin, ev.beta, np.zeros(m.n_states), ev.t, ev.C_BG, None, dynamic=True,
-                         deflections=getattr(ev, "deflections", None))
+                         deflections=getattr(ev, "deflections", None), wind=getattr(ev, "wind", None))
         S_qq, S_ql, S_lq = tangent_blocks(m, aev, ev.kin, base.T, gp)
         S_ll = m.inflow_tangent(aev, gp)
         S[:nq, :nq] += S_qq - S_ql @ np.linalg.solve(S_ll, S_lq)

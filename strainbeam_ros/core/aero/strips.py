@@ -113,11 +113,13 @@ class AeroModel:
         np.add.at(out, self.strip_node + 1, 0.25 * w)
         return out
 
-    def air_velocity_B(self, C_BG: np.ndarray, t: float, p_B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def air_velocity_B(self, C_BG: np.ndarray, t: float, p_B: np.ndarray, wind=None) -> tuple[np.ndarray, np.ndarray]:
         """Air velocity at the strips and its time rate, resolved in B: freestream along -G_y plus the
-        1-cosine gust (up), whose front enters at y = start ahead of B and travels aft with the flow."""
+        1-cosine gust (up), whose front enters at y = start ahead of B and travels aft with the flow,
+        plus a commanded uniform wind (in G, held over the step)."""
         U = self.settings.speed
-        V = np.tile(C_BG @ np.array([0.0, -U, 0.0]), (self.n_strips, 1))
+        free = np.array([0.0, -U, 0.0]) if wind is None else np.array([0.0, -U, 0.0]) + np.asarray(wind, float)
+        V = np.tile(C_BG @ free, (self.n_strips, 1))
         Vdot = np.zeros_like(V)
         g = self.settings.gust
         if g.amplitude != 0.0:
@@ -164,20 +166,20 @@ class AeroModel:
         return StripMotion(R=R, p=p, v=v, omega=om, acc=a, omega_dot=omd)
 
     def evaluate(self, k: stc.Kinematics, beta, lam, t, C_BG, acc0=None, dynamic=True,
-                 deflections: dict | None = None) -> AeroEvaluation:
+                 deflections: dict | None = None, wind=None) -> AeroEvaluation:
         """Loads and inflow residual at zero accelerations.  `deflections` maps control-surface names
         to (delta, delta_dot) in rad, rad/s (clipped to the surface's limits); missing ones keep the
         case's deflection."""
-        return self.loads(self.strip_motion(k, beta, acc0, dynamic), lam, t, C_BG, deflections)
+        return self.loads(self.strip_motion(k, beta, acc0, dynamic), lam, t, C_BG, deflections, wind)
 
-    def loads(self, m: StripMotion, lam, t, C_BG, deflections: dict | None = None) -> AeroEvaluation:
+    def loads(self, m: StripMotion, lam, t, C_BG, deflections: dict | None = None, wind=None) -> AeroEvaluation:
         """Eq. 13-16 per strip for a given strip motion and inflow state.  With the motion's full
         accelerations the loads include the apparent mass and `inflow_residual` is Eq. 14 without
         its A lambda_dot term; with zero accelerations they are the parts the monolithic step
         completes with `linear_terms`."""
         w_x, w_y, w_z = m.R[:, :, 0], m.R[:, :, 1], m.R[:, :, 2]
         p, v, om, acc, omd = m.p, m.v, m.omega, m.acc, m.omega_dot
-        V_air, V_air_dot = self.air_velocity_B(C_BG, t, p)
+        V_air, V_air_dot = self.air_velocity_B(C_BG, t, p, wind)
         v_rel = v - V_air
         ydot = np.einsum("ki,ki->k", v_rel, w_y)
         zdot = np.einsum("ki,ki->k", v_rel, w_z)
