@@ -39,7 +39,7 @@ def _spawn(env, module, *params):
     return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-def _graph(domain, duration, case="hale_wing_aero", controller=False):
+def _graph(domain, duration, case="hale_wing_aero", controller=False, record_dir=None):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseArray
@@ -72,6 +72,9 @@ def _graph(domain, duration, case="hale_wing_aero", controller=False):
         ex.add_node(node)
         procs.append(_spawn(env, "aero_node", f"case:={case}"))
         params = [f"case:={case}", f"duration:={duration}", "wait_for_subscribers:=1"]
+        if record_dir is not None:
+            procs.append(_spawn(env, "recorder_node", f"output:={record_dir}"))
+            params.append("wait_for_all_topics:=true")
         if controller:
             procs.append(_spawn(env, "controller_node"))
             params += ["pace:=lockstep", "lockstep_trigger:=command"]
@@ -81,6 +84,10 @@ def _graph(domain, duration, case="hale_wing_aero", controller=False):
             ex.spin_once(timeout_sec=0.01)
         for _ in range(50):
             ex.spin_once(timeout_sec=0.02)
+        for p in procs[:-1]:  # the recorder finalizes its bag on SIGINT
+            p.send_signal(2)
+        for p in procs[:-1]:
+            p.wait(timeout=30)
         final = [d for d in diags if d.status[0].message == "finished"]
         kv = {k.key: k.value for k in (final or diags)[-1].status[0].values}
         out = {"kv": kv}
@@ -135,6 +142,13 @@ def main():
             "exchanges_per_step": int(g["aero_exchanges"]) / steps,
             "aero_wait_ms": 1e3 * float(g["aero_wait_s"]) / max(int(g["aero_exchanges"]), 1),
         })
+    import tempfile
+
+    rec = []
+    for i in range(a.repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            g = _graph(domain + 20 + i, a.duration, record_dir=os.path.join(tmp, "bag"))["kv"]
+            rec.append(float(g["real_time_factor"]))
     lat = [_graph(domain + 10 + i, min(a.duration, 5.0), "hale_wing_flap", controller=True) for i in range(a.repeat)]
 
     def med(k):
@@ -145,6 +159,9 @@ def main():
     print(f"  real-time factor of the embedded core loop (no ROS):                 {med('rtf_core'):.3f}")
     print(f"  per step: stepper {med('step_ms'):.2f} ms (aero round trips {med('exchanges_per_step'):.2f} x "
           f"{med('aero_wait_ms'):.3f} ms), publishing {med('publish_ms'):.2f} ms")
+    rtf_rec = statistics.median(rec)
+    print(f"  real-time factor with the recorder (every topic, own process):   {rtf_rec:.3f} "
+          f"({100 * (1 - rtf_rec / med('rtf_graph')):.1f} % slower than without)")
     print(f"  command latency (lock-step, example controller): gauge -> command "
           f"{statistics.median(x['turnaround_ms'] for x in lat):.2f} ms wall; command -> pose of the step it "
           f"drives {statistics.median(x['effect_ms'] for x in lat):.2f} ms wall; 1 step (10 ms) of sim time")

@@ -21,8 +21,9 @@ def _node_cmd(module: str, params: dict) -> list[str]:
     return cmd
 
 
-def graph_lines(timeout: float = 5.0, expect_nodes: int = 1) -> list[str]:
-    """Nodes and topics (with types) seen on the graph, via a short-lived probe node."""
+def graph_lines(timeout: float = 30.0, expect_nodes: int = 1) -> list[str]:
+    """Nodes and topics (with types) seen on the graph, via a short-lived probe node; waits (at most
+    `timeout`) for the nodes and for the solver's topics, since start-up takes seconds on a busy machine."""
     import rclpy
 
     ctx = rclpy.Context()
@@ -33,8 +34,9 @@ def graph_lines(timeout: float = 5.0, expect_nodes: int = 1) -> list[str]:
         names = []
         while time.monotonic() < deadline:
             names = [n for n in probe.get_node_names_and_namespaces() if n[0] != probe.get_name()]
-            if len(names) >= expect_nodes and probe.get_topic_names_and_types():
-                time.sleep(0.3)
+            seen = {t for t, _ in probe.get_topic_names_and_types()}
+            if len(names) >= expect_nodes and any(t.endswith("/beam/poses") for t in seen):
+                time.sleep(0.5)  # the last publishers of a node appear just after its first
                 break
             time.sleep(0.1)
         topics = probe.get_topic_names_and_types()
@@ -103,14 +105,22 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
               file=out, flush=True)
         for line in graph_lines(expect_nodes=len(procs)):
             print(line, file=out, flush=True)
-        # the run is over when the solver ends (the other nodes serve it), or on a signal
-        while stopping["sig"] is None and procs[-1].poll() is None:
+        # the run is over when the solver ends (the other nodes serve it), or on a signal, or when a
+        # serving node dies: a recorder that cannot write must not leave the run going on unrecorded
+        died = None
+        while stopping["sig"] is None and procs[-1].poll() is None and died is None:
+            died = next((n for n, p in zip(names[:-1], procs[:-1]) if p.poll() is not None), None)
             time.sleep(0.05)
         if stopping["sig"] is not None:
             print(f"stopping on {signal.Signals(stopping['sig']).name}", file=out, flush=True)
+        if died is not None:
+            code = procs[names.index(died)].returncode
+            print(f"{died} exited with code {code}: stopping the run", file=out, flush=True)
         stop(procs)
         codes = [p.wait() for p in procs]
         print(f"stopped: exit codes {codes}", file=out, flush=True)
+        if died is not None:
+            return 1
         if stopping["sig"] is not None:
             return 0 if all(c in (0, -signal.SIGINT, 130) for c in codes) else 1
         return max(codes) if codes else 0

@@ -54,3 +54,16 @@ def test_a_bad_case_fails_before_any_process_starts():
     p = _launch("cantilever_1m", "--set", "structure.elements=0")
     out, _ = p.communicate(timeout=60)
     assert p.returncode == 2 and "structure.elements" in out and "launched" not in out
+
+
+def test_an_unwritable_record_folder_stops_the_run(tmp_path):
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("a file where the bag's parent folder should be")
+    p = _launch("cantilever_1m", "--duration", "100", "--record", str(blocker / "bag"))
+    out, _ = p.communicate(timeout=120)
+    assert p.returncode == 1, out
+    assert "recorder exited with code" in out and "stopping the run" in out
+    pids = [int(x) for x in re.findall(r"pid (\d+)", out)]
+    assert len(pids) == 2  # recorder and solver
+    time.sleep(0.2)
+    assert not any(_alive(pid) for pid in pids)
