@@ -36,11 +36,21 @@ def _pose(p, q) -> Pose:
                 orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
 
 
-def pose_array(t: float, positions_G: np.ndarray, rotations_G: np.ndarray, frame_id: str) -> PoseArray:
-    """Node poses: positions (Nn, 3) and frames (Nn, 3, 3) (columns w_x, w_y, w_z) in the paper's G axes."""
-    p = frames.vector_to_ros(positions_G)
-    q = frames.quaternion_xyzw(frames.rotation_to_ros(rotations_G))
-    return PoseArray(header=header(t, frame_id), poses=[_pose(pi, qi) for pi, qi in zip(p, q)])
+def poses(positions_G: np.ndarray, rotations_G: np.ndarray) -> list:
+    """[geometry_msgs/Pose] of node positions (Nn, 3) and frames (Nn, 3, 3) (columns w_x, w_y, w_z) in
+    the paper's G axes; built once per step and shared by the messages that carry node poses."""
+    p = frames.vector_to_ros(positions_G).tolist()
+    q = frames.quaternion_xyzw(frames.rotation_to_ros(rotations_G)).tolist()
+    return [Pose(position=Point(x=a[0], y=a[1], z=a[2]), orientation=Quaternion(x=b[0], y=b[1], z=b[2], w=b[3]))
+            for a, b in zip(p, q)]
+
+
+def pose_array(t: float, positions_G: np.ndarray, rotations_G: np.ndarray, frame_id: str,
+               pose_list: list | None = None) -> PoseArray:
+    """Node poses as geometry_msgs/PoseArray (`pose_list`: from poses(), when already built)."""
+    if pose_list is None:
+        pose_list = poses(positions_G, rotations_G)
+    return PoseArray(header=header(t, frame_id), poses=pose_list)
 
 
 def odometry(t: float, P_B: np.ndarray, C_GB: np.ndarray, v_G: np.ndarray, w_B: np.ndarray,
@@ -85,22 +95,21 @@ def deflections_from_joint_state(msg, surfaces: dict) -> dict:
 
 def beam_state(t: float, step: int, eps, eps_dot, q, qd, modal: bool, positions_G, rotations_G,
                node_vel_G, node_omega_G, member_names, member_node_counts, iterations: int, residual: float,
-               frame_id: str):
+               frame_id: str, pose_list: list | None = None):
     """strainbeam_msgs/BeamState: strains (Eq. 2, element-major), modal coordinates (Eq. 18) when modal,
     node poses and velocities (REP-103 axes)."""
     from strainbeam_msgs.msg import BeamState
 
-    p = frames.vector_to_ros(positions_G)
-    qn = frames.quaternion_xyzw(frames.rotation_to_ros(rotations_G))
-    v = frames.vector_to_ros(node_vel_G)
-    w = frames.vector_to_ros(node_omega_G)
+    if pose_list is None:
+        pose_list = poses(positions_G, rotations_G)
+    v = frames.vector_to_ros(node_vel_G).tolist()
+    w = frames.vector_to_ros(node_omega_G).tolist()
     msg = BeamState(header=header(t, frame_id), step=int(step),
-                    strain=np.asarray(eps, float).tolist(), strain_rate=np.asarray(eps_dot, float).tolist(),
-                    modal_coordinates=np.asarray(q, float).tolist() if modal else [],
-                    modal_velocities=np.asarray(qd, float).tolist() if modal else [],
-                    node_poses=[_pose(a, b) for a, b in zip(p, qn)],
-                    node_velocities=[Twist(linear=Vector3(x=float(a[0]), y=float(a[1]), z=float(a[2])),
-                                           angular=Vector3(x=float(b[0]), y=float(b[1]), z=float(b[2])))
+                    strain=_f64(eps), strain_rate=_f64(eps_dot),
+                    modal_coordinates=_f64(q) if modal else [],
+                    modal_velocities=_f64(qd) if modal else [],
+                    node_poses=pose_list,
+                    node_velocities=[Twist(linear=Vector3(x=a[0], y=a[1], z=a[2]), angular=Vector3(x=b[0], y=b[1], z=b[2]))
                                      for a, b in zip(v, w)],
                     member_names=list(member_names), member_node_counts=[int(n) for n in member_node_counts],
                     solver_iterations=int(iterations), residual=float(residual))

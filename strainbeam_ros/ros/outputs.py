@@ -69,7 +69,8 @@ class Outputs:
         C = s.pose.C_GB
         R_G = C @ ev.kin.G[:, 0:3, 0:3]
         t = s.t
-        out = [("beam/poses", messages.pose_array(t, nodes_G, R_G, self.world))]
+        pose_list = messages.poses(nodes_G, R_G)
+        out = [("beam/poses", messages.pose_array(t, nodes_G, R_G, self.world, pose_list))]
         beta = s.u[:6] if system.n_body else np.zeros(6)
         out.append(("body/odom", messages.odometry(t, s.pose.P_B, C, C @ beta[0:3], beta[3:6], self.world,
                                                    self.body)))
@@ -82,7 +83,7 @@ class Outputs:
         out.append(("beam/state", messages.beam_state(
             t, s.index, ev.eps, ev.eps_dot, s.q, s.qd, system.T is not None, nodes_G, R_G, vel @ C.T,
             (omega + beta[3:6]) @ C.T, [m.name for m in asm.structure.members], [c.n_nodes for c in asm.chains],
-            iterations, residual, self.world)))
+            iterations, residual, self.world, pose_list)))
         if self.case.gauges and self.gauge_output is not None:
             arr, each = messages.strain_gauges(t, [g.name for g in self.case.gauges], *self.gauge_output,
                                                self.world)
