@@ -79,14 +79,11 @@ def inflow_initial(model: AeroModel, req: LoadRequest, lam0: np.ndarray | None =
 
 def _solve_rates(model: AeroModel, ev, lam_pred, gp: float) -> np.ndarray:
     """(A + g' y_dot/b) lambda_dot = -r(lambda_pred) per strip, r = (y_dot/b) lambda - c w_dot (Eq. 14);
-    `ev` was evaluated at lambda_pred."""
+    `ev` was evaluated at lambda_pred.  One batched solve over the strips."""
     N = model.N
     r = ev.inflow_residual.reshape(model.n_strips, N)
-    out = np.empty_like(r)
-    eye = np.eye(N)
-    for j in range(model.n_strips):
-        out[j] = np.linalg.solve(model.A + gp * (ev.ydot[j] / model.b) * eye, -r[j])
-    return out.reshape(-1)
+    S = model.A[None, :, :] + (gp * ev.ydot / model.b)[:, None, None] * np.eye(N)[None, :, :]
+    return np.linalg.solve(S, -r[:, :, None])[:, :, 0].reshape(-1)
 
 
 def inflow_trial(model: AeroModel, base: InflowState, req: LoadRequest, params: AlphaParams):
