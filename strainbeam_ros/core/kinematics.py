@@ -244,5 +244,13 @@ def angular_rate(R: np.ndarray, axis_rates: np.ndarray) -> np.ndarray:
     (the axis part of h rates).  Applied to axis accelerations it gives omega_dot exactly: the
     omega x (omega x w) terms cancel in the sum.
     """
-    return 0.5 * (np.cross(R[:, :, 0], axis_rates[:, 0]) + np.cross(R[:, :, 1], axis_rates[:, 1])
-                  + np.cross(R[:, :, 2], axis_rates[:, 2]))
+    # sum_a w_a x w_a_dot = axial vector of the skew part of M = R @ axis_rates (M_jk = sum_a w_a,j w_a_dot,k):
+    # one batched 3x3 product instead of three np.cross calls (a hot path)
+    M = R @ axis_rates
+    return 0.5 * np.stack([M[:, 1, 2] - M[:, 2, 1], M[:, 2, 0] - M[:, 0, 2], M[:, 0, 1] - M[:, 1, 0]], axis=1)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b of (K, 3) arrays, without np.cross's axis handling (a hot path)."""
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)

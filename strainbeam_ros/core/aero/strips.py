@@ -191,7 +191,7 @@ class AeroModel:
         b, d, rho = self.b, self.d, self.rho
         l_mc, m_mc, d_mc = airfoil.midchord_loads(rho, b, d, ydot, zdot, adot, zdd, add, lam0)
         # d/dt of z_dot = v_rel . w_z: acceleration part, the gust's rate, the frame rate v_rel . (omega x w_z)
-        zdot_rate = zdd - np.einsum("ki,ki->k", V_air_dot, w_z) + np.einsum("ki,ki->k", v_rel, np.cross(om, w_z))
+        zdot_rate = zdd - np.einsum("ki,ki->k", V_air_dot, w_z) + np.einsum("ki,ki->k", v_rel, kin.cross(om, w_z))
         wdot = -zdot_rate + (0.5 * b - d) * add
         for on, cs in self.flap:
             delta, delta_dot = cs.deflection, 0.0
