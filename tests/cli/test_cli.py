@@ -108,13 +108,19 @@ def test_simulate_json_steps(repo_root):
     assert d["tip_displacement"][-1][2] > 0  # the sine force pushes up first
 
 
-def test_simulate_out_writes_three_files(repo_root, tmp_path):
+def test_simulate_out_writes_three_files_and_a_bag(repo_root, tmp_path):
     out = tmp_path / "run"
     r = run_cli(repo_root, "simulate", "cantilever_1m", "--duration", "0.01", "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""  # no progress bar when stderr is not a terminal
     assert "cantilever_1m" in r.stdout and "FEM" in r.stdout
-    assert sorted(p.name for p in out.iterdir()) == ["result.npz", "summary.json", "timeseries.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["bag", "result.npz", "summary.json", "timeseries.csv"]
+    from strainbeam_ros.io.bag import bag_info
+
+    info = bag_info(out / "bag")
+    assert info.finalized
+    counts = {t.topic: t.message_count for t in info.topics}
+    assert counts["/beam/poses"] == counts["/beam/state"] == counts["/clock"] == 11  # initial state + 10 steps
     s = json.loads((out / "summary.json").read_text())
     assert s["case"] == "cantilever_1m" and s["steps"] == 10 and s["error"] is None
     assert s["dt"] == 1e-3 and s["duration"] == 0.01
