@@ -12,6 +12,7 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import deserialize_message
 
 from ..core.aero.partitioned import COMMIT, CouplingError
 from . import messages
@@ -26,7 +27,9 @@ class AeroLink:
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.pub = self.node.create_publisher(StripMotion, "aero/motion", COUPLING_QOS)
-        self.node.create_subscription(StripLoads, "aero/loads", self._on_loads, COUPLING_QOS)
+        # raw subscription + our own deserialize: measured lower latency than rclpy's typed take
+        self.node.create_subscription(StripLoads, "aero/loads", self._on_loads, COUPLING_QOS, raw=True)
+        self._loads_type = StripLoads
         self.frame_id = frame_id
         self.timeout = timeout
         self.startup_timeout = startup_timeout
@@ -36,7 +39,8 @@ class AeroLink:
         self.exchanges = 0
         self.wait_s = 0.0  # wall time spent waiting for replies (publish to answer)
 
-    def _on_loads(self, msg):
+    def _on_loads(self, data: bytes):
+        msg = deserialize_message(data, self._loads_type)
         self.replies[msg.sequence] = msg
 
     def _connect(self):

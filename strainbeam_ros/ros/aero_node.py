@@ -19,6 +19,7 @@ import rclpy
 import rclpy.executors
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+from rclpy.serialization import deserialize_message
 
 from ..config import ConfigError, load_case, resolve_case_path
 from ..core import structure as stc
@@ -54,7 +55,9 @@ class AeroNode(Node):
         self.body = p["frame_prefix"] + frames.BODY_FRAME
         self.pub_loads = self.create_publisher(messages_type("StripLoads"), "aero/loads", COUPLING_QOS)
         self.pub_state = self.create_publisher(messages_type("AeroState"), "aero/state", 10)
-        self.create_subscription(messages_type("StripMotion"), "aero/motion", self._on_motion, COUPLING_QOS)
+        # raw subscription + our own deserialize: measured lower latency than rclpy's typed take
+        self.create_subscription(messages_type("StripMotion"), "aero/motion", self._on_raw_motion, COUPLING_QOS,
+                                 raw=True)
         self.wind = None  # (start time ns, wind in G): this node owns the aerodynamics, so it applies it
         if self.case.aero.wind_input:
             from geometry_msgs.msg import Vector3Stamped
@@ -68,6 +71,9 @@ class AeroNode(Node):
             self.wind = messages.wind_from_msg(msg)
         except messages.CommandError as e:
             self.get_logger().warn(f"rejected wind: {e}", throttle_duration_sec=1.0)
+
+    def _on_raw_motion(self, data: bytes):
+        self._on_motion(deserialize_message(data, messages_type("StripMotion")))
 
     def _on_motion(self, msg):
         req = messages.load_request(msg)

@@ -267,7 +267,7 @@ class SolverNode(Node):
                     self.get_logger().warn(msg, throttle_duration_sec=1.0)
                     self._diagnose(level=1, message=msg)
                     break
-                rclpy.spin_once(self, timeout_sec=0.001)
+                rclpy.spin_once(self, timeout_sec=0.05)  # returns when the command arrives
                 if self.paused:
                     return
         self.advance()
@@ -336,7 +336,10 @@ def run(node: SolverNode):
     node.wall_start = wall0  # the real-time factor counts from the first step, not from start-up
     while rclpy.ok() and not node.finished:
         pace = p["pace"]
-        rclpy.spin_once(node, timeout_sec=0.0 if pace == "fast" else 0.001)
+        # spin_once returns as soon as a callback is ready: a long timeout costs no latency where only
+        # callbacks make progress (lock-step, paused), and saves a busy loop
+        idle = node.paused or (pace == "lockstep" and node.pending == 0 and p["lockstep_trigger"] == "service")
+        rclpy.spin_once(node, timeout_sec=0.05 if idle else (0.0 if pace == "fast" else 0.001))
         if node.paused:
             continue
         if pace == "lockstep":

@@ -161,7 +161,8 @@ def test_simulate_unwritable_out(repo_root, tmp_path):
     blocker.write_text("x")
     r = run_cli(repo_root, "simulate", "cantilever_1m", "--duration", "0.002", "--out", str(blocker / "sub"))
     line = one_error_line(r, 2)
-    assert "cannot write results" in line
+    # the bag folder is created first, so nothing is simulated into an output that cannot be written
+    assert "cannot create bag folder" in line and "Not a directory" in line
 
 
 @pytest.mark.parametrize("args", [

@@ -27,6 +27,15 @@ def _alive(pid):
 
 def test_sigterm_stops_the_nodes_and_leaves_no_process():
     p = _launch("cantilever_1m", "--pace", "lockstep", "--duration", "100", "--set", "structure.elements=5")
+    try:
+        _check_graph_then_sigterm(p)
+    finally:
+        if p.poll() is None:  # a failed check must not leave the launcher (and its nodes) running
+            p.send_signal(signal.SIGTERM)
+            p.wait(timeout=30)
+
+
+def _check_graph_then_sigterm(p):
     lines = []
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
