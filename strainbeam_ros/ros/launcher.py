@@ -103,7 +103,8 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
     try:
         print("launched: " + ", ".join(f"{n} (pid {p.pid})" for n, p in zip(names, procs)) + f"; pace {pace}",
               file=out, flush=True)
-        for line in graph_lines(expect_nodes=len(procs)):
+        # the solver brings a second node (its aero link) when the aero node runs
+        for line in graph_lines(expect_nodes=len(procs) + ("aero_node" in names)):
             print(line, file=out, flush=True)
         # the run is over when the solver ends (the other nodes serve it), or on a signal, or when a
         # serving node dies: a recorder that cannot write must not leave the run going on unrecorded
