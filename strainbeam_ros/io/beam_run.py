@@ -224,19 +224,36 @@ def section_axes(quats: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def node_arclength(run: BeamRun) -> np.ndarray:
-    """(N,) arc length of each node from its member's root: the case's node stations when the case
-    is known, else the length of the first recorded reference line (the beam is nearly inextensible)."""
-    if run.case is not None:
+    """(N,) arc length of each node from its member's root (see `arclength`)."""
+    return arclength(run.positions[0], run.member_offsets, run.member_node_counts, run.case)
+
+
+def arclength(positions0: np.ndarray, offsets, counts, case=None) -> np.ndarray:
+    """(N,) arc length of each node from its member's root: the case's node stations when the case is
+    known (and has as many nodes), else the length along the given reference line (positions0, one
+    sample; the beam is nearly inextensible)."""
+    n_nodes = len(positions0)
+    if case is not None:
         from ..core import structure as stc
 
-        asm = stc.assemble(run.case)
-        if asm.n_nodes == run.n_nodes:
+        asm = stc.assemble(case)
+        if asm.n_nodes == n_nodes:
             return np.asarray(asm.node_s, float)
-    out = np.zeros(run.n_nodes)
-    for off, n in zip(run.member_offsets, run.member_node_counts):
-        p = run.positions[0, off:off + n]
+    out = np.zeros(n_nodes)
+    for off, n in zip(offsets, counts):
+        p = positions0[off:off + n]
         out[off:off + n] = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
     return out
+
+
+def undeformed_tip(case, n_nodes: int, tip_node: int) -> np.ndarray | None:
+    """The case's undeformed tip position in the body frame (REP-103 axes), None if the node count differs."""
+    from ..core import structure as stc
+
+    asm = stc.assemble(case)
+    if asm.n_nodes != n_nodes:
+        return None
+    return _R_ROS_PAPER @ stc.kinematics(asm, asm.eps0).p[tip_node]
 
 
 def point_on_member(run: BeamRun, s_nodes: np.ndarray, member: int, s: np.ndarray | float):
@@ -262,12 +279,9 @@ def reference_tip(run: BeamRun) -> tuple[np.ndarray, str]:
     """The tip node's reference position in the body frame and what it is: the undeformed shape of the
     case when the case is known, else the first recorded sample."""
     if run.case is not None:
-        from ..core import structure as stc
-
-        asm = stc.assemble(run.case)
-        if asm.n_nodes == run.n_nodes:
-            p0 = stc.kinematics(asm, asm.eps0).p[run.tip_node]
-            return _R_ROS_PAPER @ p0, "undeformed"
+        ref = undeformed_tip(run.case, run.n_nodes, run.tip_node)
+        if ref is not None:
+            return ref, "undeformed"
     P, R = _body_at(run, np.array([run.t[0]]))
     return R[0].T @ (run.positions[0, run.tip_node] - P[0]), f"t = {run.t[0]:g} s"
 
@@ -364,7 +378,7 @@ def load_run(bag, case=None, overrides=(), need_beam: bool = True) -> BeamRun:
     types = topic_types(bag)
     roles = {r: _pick(types, r) for r in TYPES}
     if roles["beam"] is None and roles["poses"] is None:
-        raise RunError(f"{bag}: no {TYPES['beam']} or {TYPES['poses']} topic (found: "
+        raise RunError(f"no {TYPES['beam']} or {TYPES['poses']} topic (found: "
                        f"{', '.join(sorted(types)) or 'no topics'})")
     wanted = [roles[r] for r in roles if roles[r] and not (r == "poses" and roles["beam"])]
     cols = read_columns(bag, wanted)
@@ -372,7 +386,7 @@ def load_run(bag, case=None, overrides=(), need_beam: bool = True) -> BeamRun:
     key = "beam" if roles["beam"] else "poses"
     bc = cols.get(roles[key])
     if bc is None or len(bc) == 0:
-        raise RunError(f"{bag}: {roles[key]} has no messages")
+        raise RunError(f"{roles[key]} has no readable messages")
     run = _beam_columns(bc, key)
     run.meta = meta
     run.topics = {r: t for r, t in roles.items() if t and (r != "poses" or key == "poses")}
@@ -474,4 +488,4 @@ def _schema_of(bag, topic: str):
     for ch in s.channels.values():
         if ch.topic == topic:
             return s.schemas[ch.schema_id]
-    raise RunError(f"{bag}: no schema for {topic}")
+    raise RunError(f"no schema for {topic}")

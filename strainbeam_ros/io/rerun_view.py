@@ -171,7 +171,7 @@ class Scene:
         N = sum(self.member_node_counts)
         rec.log("world/beam/nodes", rr.Points3D.from_fields(
             labels=[f"{m}[{i}]" for m, n in zip(self.member_names, self.member_node_counts) for i in range(n)],
-            show_labels=N <= 12, colors=[COLORS["node"]], radii=[1.15 * r]), static=True)
+            show_labels=N <= 12, colors=[COLORS["node"]], radii=[0.8 * r]), static=True)
         rec.log("world/beam/tip", rr.Points3D.from_fields(labels=["tip"], show_labels=True, colors=[COLORS["tip"]],
                                                           radii=[1.8 * r]), static=True)
         if self.case is not None and self.case.gauges:
@@ -386,7 +386,7 @@ class Scene:
                            rrb.Vertical(*plots),
                            column_shares=[3, 2]),
             rrb.TimePanel(timeline=TIMELINE, play_state=play_state, state=None if panels else "hidden"),
-            collapse_panels=not panels)
+            *([] if panels else [rrb.TopPanel(state="hidden")]), collapse_panels=not panels)
 
 
 class _Shape:
@@ -418,14 +418,11 @@ def _eye(positions: np.ndarray) -> tuple:
 
 
 def _nice_limit(x: float) -> float:
-    """A round colour-scale limit >= x (1, 2 or 5 times a power of ten)."""
+    """A colour-scale limit >= x, rounded up to two significant digits."""
     if not np.isfinite(x) or x <= 0:
         return 1.0
-    e = np.floor(np.log10(x))
-    for m in (1.0, 2.0, 5.0, 10.0):
-        if m * 10 ** e >= x * (1 - 1e-12):
-            return float(m * 10 ** e)
-    return float(10 ** (e + 1))
+    e = 10.0 ** (np.floor(np.log10(x)) - 1)
+    return float(np.ceil(x / e * (1 - 1e-12)) * e)
 
 
 def convert(run: br.BeamRun, rec: rr.RecordingStream, scene: Scene | None = None) -> Scene:
@@ -479,3 +476,68 @@ def save_rrd(run: br.BeamRun, path, strain: str = STRAIN_DEFAULT, panels: bool =
 
 def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def screenshot(rrd, png, size: tuple[int, int] = (1280, 800), time_s: float | None = None,
+               timeout: float = 120.0, env: dict | None = None) -> Path:
+    """A PNG of the viewer showing `rrd`, rendered headless (lavapipe): the viewer binary with
+    --headless, driven over its API (rerun.experimental.ViewerClient) so that the picture is taken
+    only once the file has loaded (`rerun FILE --screenshot-to` does not wait for that), with the
+    time cursor at `time_s` (None: as the blueprint says)."""
+    import signal
+    import subprocess
+    import time
+
+    from rerun.experimental import ViewerClient
+
+    port = _free_port()
+    env = dict(os.environ if env is None else env)
+    env.setdefault("RUST_LOG", "error")  # warnings would show as toasts over the picture
+    proc = subprocess.Popen([viewer_binary(), "--headless", "--window-size", f"{size[0]}x{size[1]}", "--port",
+                             str(port), "--hide-welcome-screen"], env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + timeout
+    try:
+        client = None
+        while client is None:
+            if proc.poll() is not None:
+                raise RuntimeError(f"the headless viewer exited ({proc.returncode}): "
+                                   f"{proc.stderr.read().decode(errors='replace')[-500:]}")
+            try:
+                client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
+                client.get_state()
+            except Exception:
+                client = None
+                if time.monotonic() > deadline:
+                    raise TimeoutError("the headless viewer did not answer") from None
+                time.sleep(0.2)
+        client.open(str(Path(rrd).resolve()))
+        while True:
+            st = client.get_state()
+            if not st.loading and st.recordings:
+                break
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{rrd} did not finish loading in the viewer within {timeout:g} s")
+            time.sleep(0.2)
+        if time_s is not None:
+            client.set_time(TIMELINE, duration=float(time_s), play_state="paused")
+        time.sleep(1.0)  # a few frames for the views to lay out at the new time
+        Path(png).parent.mkdir(parents=True, exist_ok=True)
+        client.save_screenshot(str(png))
+        return Path(png)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
