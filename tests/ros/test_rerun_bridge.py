@@ -1,0 +1,93 @@
+"""The live rerun bridge in its own process over real DDS: a solver node's run arrives in the saved
+.rrd with the entities of `strainbeam view`, every step on the sim_time timeline."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from strainbeam_ros.io import rerun_view as rv  # noqa: E402
+
+STEPS = 20
+
+
+def _domain():
+    return 20 + (os.getpid() + int(time.time() * 1000)) % 200
+
+
+def _env(domain, tmp_path):
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                ROS_PYTHON_CHECK_FIELDS="1", XDG_CONFIG_HOME=str(tmp_path / "xdg"), RUST_LOG="error")
+
+
+def _node(module, env, *params):
+    args = [sys.executable, "-m", module, "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _entities(path):
+    from rerun.chunk import RrdReader
+
+    out = {}
+    for chunk in RrdReader(str(path)).store().stream():
+        out.setdefault(str(chunk.entity_path), []).append(chunk.to_record_batch())
+    return out
+
+
+def _times(batches):
+    secs = []
+    for b in batches:
+        for x in b.column("sim_time").to_pylist():
+            secs.append(x.total_seconds() if hasattr(x, "total_seconds") else x * 1e-9)
+    return np.array(secs)
+
+
+def test_a_solver_run_streams_into_the_saved_recording(tmp_path):
+    domain = _domain()
+    env = _env(domain, tmp_path)
+    out = tmp_path / "live.rrd"
+    bridge = _node("strainbeam_ros.ros.rerun_bridge", env, f"save:={out}", "spawn:=false",
+                   "case:=cantilever_1m", "overrides:=['structure.elements=4']")
+    try:
+        # the bridge's beam/poses subscription is what the solver waits for
+        solver = _node("strainbeam_ros.ros.solver_node", env, "case:=cantilever_1m",
+                       "overrides:=['structure.elements=4']", f"duration:={STEPS * 1e-3}", "wait_for_subscribers:=1")
+        assert solver.wait(timeout=60) == 0, solver.stdout.read()
+        time.sleep(1.0)  # a few flushes
+    finally:
+        bridge.send_signal(signal.SIGINT)
+        text = bridge.communicate(timeout=30)[0]
+    assert bridge.returncode == 0, text
+    assert "streaming to file" in text and f"{STEPS + 1} beam samples sent" in text, text
+    r = subprocess.run([rv.viewer_binary(), "rrd", "verify", str(out)], capture_output=True, text=True, env=env,
+                       timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr
+    ents = _entities(out)
+    for e in ("/world", "/world/beam", "/world/beam/nodes", "/world/beam/tip", "/world/body", "/plots/tip/z"):
+        assert e in ents, e
+    # every step, at its sim time (s), as the view of a bag of the same run would have
+    np.testing.assert_allclose(np.sort(_times(ents["/world/beam"])), np.arange(STEPS + 1) * 1e-3, atol=1e-9)
+    strips = [s for b in ents["/world/beam"] for s in b.column(
+        [n for n in b.schema.names if "strips" in n][0]).to_pylist()]
+    assert all(len(s) == 8 for s in strips)  # 4 elements: 9 nodes, 8 segments
+    tip = [v for b in ents["/plots/tip/z"] for n in b.schema.names if "scalars" in n
+           for v in b.column(n).to_pylist()]
+    assert len(tip) == STEPS + 1 and abs(tip[0][0]) < 1e-12  # from the undeformed tip, at rest at t = 0
+
+
+def test_bad_parameters_are_one_line_exit_2(tmp_path):
+    env = _env(_domain(), tmp_path)
+    for params, why in ((["spawn:=false"], "nothing to stream to"),
+                        (["spawn:=false", f"save:={tmp_path / 'x.rrd'}", "strain:=bogus"], "parameter strain"),
+                        (["spawn:=false", f"save:={tmp_path / 'x.rrd'}", "case:=no_such_case"], "no_such_case")):
+        p = _node("strainbeam_ros.ros.rerun_bridge", env, *params)
+        text = p.communicate(timeout=30)[0]
+        assert p.returncode == 2, text
+        assert why in text and "Traceback" not in text, text
