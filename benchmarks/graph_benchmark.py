@@ -73,7 +73,8 @@ def _graph(domain, duration, case="hale_wing_aero", controller=False, record_dir
         procs.append(_spawn(env, "aero_node", f"case:={case}"))
         params = [f"case:={case}", f"duration:={duration}", "wait_for_subscribers:=1"]
         if record_dir is not None:
-            procs.append(_spawn(env, "recorder_node", f"output:={record_dir}"))
+            procs.append(_spawn(env, "recorder_node", f"output:={record_dir}",
+                                "exclude:=[/rosout,/parameter_events,/aero/motion,/aero/loads]"))
             params.append("wait_for_all_topics:=true")
         if controller:
             procs.append(_spawn(env, "controller_node"))

@@ -79,7 +79,9 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         params["overrides"] = common["overrides"] = "[" + ",".join(repr(o) for o in overrides) + "]"
     nodes = []
     if record:
-        nodes.append(("recorder", "strainbeam_ros.ros.recorder_node", {"output": record}))
+        # the solver <-> aero node protocol (several messages per step) is not part of the run's record
+        nodes.append(("recorder", "strainbeam_ros.ros.recorder_node", {
+            "output": record, "exclude": "[/rosout,/parameter_events,/aero/motion,/aero/loads]"}))
         params["wait_for_all_topics"] = True  # the bag starts with the initial state
     if viz:
         nodes.append(("rerun_bridge", "strainbeam_ros.ros.rerun_bridge", {}))
