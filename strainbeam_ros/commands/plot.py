@@ -1,7 +1,7 @@
 """`strainbeam plot BAG --out DIR`: the paper's kinds of figure from a recorded run, as PNGs.
 
     strainbeam plot BAG --out DIR [--kinds K ...] [--case CASE [--set K=V ...]] [--fft-start S]
-                        [--modes K] [--about undeformed|deformed]
+                        [--profile-start S] [--modes K] [--about undeformed|deformed]
 
 Kinds: tip_displacement (Figs. 4, 18, 21), deformed_profiles (Figs. 5, 9), phase_plane
 (Figs. 19, 22), tip_fft (Figs. 20, 23), modes (Appendix; needs the case: --case or the bag's
@@ -49,6 +49,8 @@ def add_parser(sub) -> None:
                     help="override a value of --case (repeatable)")
     sp.add_argument("--fft-start", type=_nonneg, default=None, metavar="S",
                     help="FFT of the tip response from t = S s (default: the second half of the run)")
+    sp.add_argument("--profile-start", type=_nonneg, default=None, metavar="S",
+                    help="deformed profiles from t = S s to the end (default: the whole run)")
     sp.add_argument("--modes", type=_count, default=10, metavar="K", help="mode shapes to draw (default 10)")
     sp.add_argument("--about", choices=("undeformed", "deformed"), default="deformed",
                     help="modes about the undeformed or the static deformed shape (default deformed, as the "
@@ -64,7 +66,7 @@ def run(args) -> int:
     if run_.case is None and args.kinds == ["modes"]:  # with other kinds, the skip is reported below
         raise CommandError("plot: modes need the case: pass --case, or record the case name in the bag")
     try:
-        res = plots.plot_all(run_, args.out, args.kinds, args.fft_start, args.modes, args.about)
+        res = plots.plot_all(run_, args.out, args.kinds, args.fft_start, args.modes, args.about, args.profile_start)
     except br.RunError as e:
         raise CommandError(f"plot: {args.bag}: {e}") from None
     except OSError as e:

@@ -72,9 +72,11 @@ def plot_tip_displacement(run: br.BeamRun, path: Path) -> Path:
     return _save(fig, path)
 
 
-def profile_times(t: np.ndarray, count: int = 8) -> np.ndarray:
-    """Indices of `count` samples spread evenly over the run (first and last included)."""
-    return np.unique(np.round(np.linspace(0, len(t) - 1, min(count, len(t)))).astype(int))
+def profile_times(t: np.ndarray, count: int = 8, start: float | None = None) -> np.ndarray:
+    """Indices of `count` samples spread evenly over the run from t = start (default: its first sample),
+    the last sample included."""
+    first = 0 if start is None else int(min(np.searchsorted(t, start - 1e-12), len(t) - 1))
+    return np.unique(np.round(np.linspace(first, len(t) - 1, min(count, len(t) - first))).astype(int))
 
 
 def span_axis(run: br.BeamRun) -> np.ndarray:
@@ -89,11 +91,11 @@ def span_axis(run: br.BeamRun) -> np.ndarray:
     return v / n if n > 0 else np.array([0.0, -1.0, 0.0])
 
 
-def plot_profiles(run: br.BeamRun, path: Path, count: int = 8) -> Path:
+def plot_profiles(run: br.BeamRun, path: Path, count: int = 8, start: float | None = None) -> Path:
     plt = _pyplot()
     u = span_axis(run)
     fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
-    idx = profile_times(run.t, count)
+    idx = profile_times(run.t, count, start)
     cmap = plt.get_cmap("viridis")
     for j, k in enumerate(idx):
         c = cmap(j / max(len(idx) - 1, 1))
@@ -236,7 +238,7 @@ def plot_modes(case, path: Path, count: int = 10, about: str = "deformed") -> Pa
 
 
 def plot_all(run: br.BeamRun, out, kinds=KINDS, fft_start: float | None = None, mode_count: int = 10,
-             about: str = "deformed") -> PlotResult:
+             about: str = "deformed", profile_start: float | None = None) -> PlotResult:
     """Every kind asked for into folder `out` as <kind>.png; modes only when the run's case is known."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -246,7 +248,7 @@ def plot_all(run: br.BeamRun, out, kinds=KINDS, fft_start: float | None = None, 
         if kind == "tip_displacement":
             res.files[kind] = plot_tip_displacement(run, path)
         elif kind == "deformed_profiles":
-            res.files[kind] = plot_profiles(run, path)
+            res.files[kind] = plot_profiles(run, path, start=profile_start)
         elif kind == "phase_plane":
             res.files[kind] = plot_phase_plane(run, path)
         elif kind == "tip_fft":

@@ -155,7 +155,7 @@ class Scene:
     @property
     def radius(self) -> float:
         """Line radius of the reference line, m."""
-        return 0.006 * self.span
+        return 0.009 * self.span
 
     @property
     def legend(self) -> str:
@@ -171,7 +171,7 @@ class Scene:
         N = sum(self.member_node_counts)
         rec.log("world/beam/nodes", rr.Points3D.from_fields(
             labels=[f"{m}[{i}]" for m, n in zip(self.member_names, self.member_node_counts) for i in range(n)],
-            show_labels=N <= 12, colors=[COLORS["node"]], radii=[0.8 * r]), static=True)
+            show_labels=N <= 12, colors=[COLORS["node"]], radii=[0.7 * r]), static=True)
         rec.log("world/beam/tip", rr.Points3D.from_fields(labels=["tip"], show_labels=True, colors=[COLORS["tip"]],
                                                           radii=[1.8 * r]), static=True)
         if self.case is not None and self.case.gauges:
@@ -414,7 +414,7 @@ def _eye(positions: np.ndarray) -> tuple:
     size = max(float(np.linalg.norm(hi - lo)), 1e-3)
     # from the front (x forward), off to the side of the beam's mean direction, and from above
     side = np.sign(target[1]) if abs(target[1]) > 1e-9 else 1.0
-    return tuple(target + size * np.array([1.05, -0.35 * side, 0.6])), tuple(target)
+    return tuple(target + size * np.array([0.9, -0.3 * side, 0.5])), tuple(target)
 
 
 def _nice_limit(x: float) -> float:

@@ -52,6 +52,8 @@ def test_every_kind_is_written_from_the_known_tip_motion(bag, tmp_path):
     # profiles: evenly spread samples, first and last included
     idx = plots.profile_times(run.t, 8)
     assert idx[0] == 0 and idx[-1] == N - 1 and len(idx) == 8
+    late = plots.profile_times(run.t, 5, start=15.0)
+    assert run.t[late[0]] == pytest.approx(15.0) and late[-1] == N - 1 and len(late) == 5
     np.testing.assert_allclose(plots.span_axis(run), [0, -1, 0], atol=1e-12)
 
 
