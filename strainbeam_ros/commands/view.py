@@ -1,18 +1,17 @@
 """`strainbeam view BAG`: a recorded run in rerun (3-D beam coloured by strain, gauges, loads, plots).
 
-    strainbeam view BAG [--save FILE.rrd] [--web [--web-port P] [--grpc-port G]] [--case CASE [--set K=V ...]]
-                        [--strain eps_x|kappa_x|kappa_y|kappa_z]
+    strainbeam view BAG [--save FILE.rrd] [--web [--web-port P] [--grpc-port G]] [--viewer-port P]
+                        [--case CASE [--set K=V ...]] [--strain eps_x|kappa_x|kappa_y|kappa_z]
 
-Without --save or --web it opens the native viewer (needs a display).  --save only writes the
+Without --save or --web it streams to the native viewer (the one on --viewer-port, or a new one:
+needs a display).  --save only writes the
 .rrd; --web serves the web viewer on 127.0.0.1 until Ctrl-C (the file is --save's, or a temporary one).
 The case (for gauges, wing outline, flaps, the undeformed tip) is --case, or the bag's custom
 data `case`; without one the view shows what the messages hold.
 """
 from __future__ import annotations
 
-import os
 import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -44,6 +43,8 @@ def add_parser(sub) -> None:
     sp.add_argument("--web-port", type=_port, default=9090, metavar="P", help="web viewer HTTP port (default 9090)")
     sp.add_argument("--grpc-port", type=_port, default=9877, metavar="G",
                     help="rerun gRPC port of the web viewer's data (default 9877)")
+    sp.add_argument("--viewer-port", type=_port, default=9876, metavar="P",
+                    help="gRPC port of the native viewer: the one listening there, or a new one (default 9876)")
     sp.add_argument("--case", default=None, metavar="CASE", help="the run's case (default: the bag's custom data)")
     sp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a value of --case (repeatable)")
@@ -107,16 +108,20 @@ def run(args) -> int:
 
 
 def _spawn(run_, args, span, t0) -> int:
+    """Stream the run to the native viewer on --viewer-port: the one running there, or a new one."""
     import rerun as rr
 
     from ..io import rerun_view as rv
 
+    port = args.viewer_port
+    if not rv.port_open(port):
+        try:
+            rv.start_viewer(["--port", port, "--expect-data-soon"], port)
+        except rv.ViewerError as e:
+            raise CommandError(f"view: {e}") from None
     sc = rv.Scene.from_run(run_, args.strain)
     rec = rv.recording()
-    try:
-        rr.spawn(executable_path=rv.viewer_binary(), recording=rec, default_blueprint=sc.blueprint())
-    except Exception as e:
-        raise CommandError(f"view: cannot start the rerun viewer: {e}") from None
+    rec.set_sinks(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"), default_blueprint=sc.blueprint())
     rv.convert(run_, rec, sc)
     rec.flush()
     rec.disconnect()
@@ -128,14 +133,11 @@ def _serve_web(path: Path, args) -> int:
     """The viewer binary serving `path` on loopback only, until Ctrl-C/SIGTERM or until it exits."""
     from ..io import rerun_view as rv
 
-    cmd = [rv.viewer_binary(), str(path), "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port",
-           str(args.web_port), "--port", str(args.grpc_port)]
-    env = dict(os.environ)
-    env.setdefault("RUST_LOG", "warn")
     try:
-        proc = subprocess.Popen(cmd, env=env, start_new_session=True)
-    except OSError as e:
-        raise CommandError(f"view: cannot start the rerun web viewer: {e.strerror or e}") from None
+        proc = rv.start_viewer([path, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", args.web_port,
+                                "--port", args.grpc_port], args.web_port, timeout=30)
+    except rv.ViewerError as e:
+        raise CommandError(f"view: {e} (ports {args.web_port}/{args.grpc_port} in use?)") from None
     stop = {"sig": None}
 
     def on_signal(signum, frame):
@@ -148,17 +150,10 @@ def _serve_web(path: Path, args) -> int:
         while stop["sig"] is None and proc.poll() is None:
             time.sleep(0.1)
         if proc.poll() is not None and stop["sig"] is None:
-            raise CommandError(f"view: the rerun web viewer exited with code {proc.returncode} "
-                               f"(ports {args.web_port}/{args.grpc_port} in use?)")
+            raise CommandError(f"view: the rerun web viewer exited with code {proc.returncode}")
         return 0
     finally:
         for s, h in old.items():
             signal.signal(s, h)
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)  # its own session: the viewer and anything it started
-            try:
-                proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
+        rv.stop_viewer(proc)  # its own session: the viewer and anything it started
         sys.stdout.flush()

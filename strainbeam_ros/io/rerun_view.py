@@ -492,8 +492,6 @@ def screenshot(rrd, png, size: tuple[int, int] = (1280, 800), time_s: float | No
     --headless, driven over its API (rerun.experimental.ViewerClient) so that the picture is taken
     only once the file has loaded (`rerun FILE --screenshot-to` does not wait for that), with the
     time cursor at `time_s` (None: as the blueprint says)."""
-    import signal
-    import subprocess
     import time
 
     from rerun.experimental import ViewerClient
@@ -501,24 +499,11 @@ def screenshot(rrd, png, size: tuple[int, int] = (1280, 800), time_s: float | No
     port = _free_port()
     env = dict(os.environ if env is None else env)
     env.setdefault("RUST_LOG", "error")  # warnings would show as toasts over the picture
-    proc = subprocess.Popen([viewer_binary(), "--headless", "--window-size", f"{size[0]}x{size[1]}", "--port",
-                             str(port), "--hide-welcome-screen"], env=env, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = start_viewer(["--headless", "--window-size", f"{size[0]}x{size[1]}", "--port", port,
+                         "--hide-welcome-screen"], port, env=env)
     deadline = time.monotonic() + timeout
     try:
-        client = None
-        while client is None:
-            if proc.poll() is not None:
-                raise RuntimeError(f"the headless viewer exited ({proc.returncode}): "
-                                   f"{proc.stderr.read().decode(errors='replace')[-500:]}")
-            try:
-                client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
-                client.get_state()
-            except Exception:
-                client = None
-                if time.monotonic() > deadline:
-                    raise TimeoutError("the headless viewer did not answer") from None
-                time.sleep(0.2)
+        client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
         client.open(str(Path(rrd).resolve()))
         while True:
             st = client.get_state()
@@ -534,10 +519,57 @@ def screenshot(rrd, png, size: tuple[int, int] = (1280, 800), time_s: float | No
         client.save_screenshot(str(png))
         return Path(png)
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
+        stop_viewer(proc)
+
+
+class ViewerError(RuntimeError):
+    """The viewer binary could not be started (no display, port taken, ...)."""
+
+
+def port_open(port: int) -> bool:
+    import socket
+
+    with socket.socket() as s:
+        s.settimeout(0.2)
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+def start_viewer(args: list, port: int, timeout: float = 20.0, env: dict | None = None):
+    """Start the viewer binary with `args` in its own session (it outlives this process unless stopped)
+    and wait until it listens on `port`; its log goes to a file in the temp folder.  Raises ViewerError
+    with the viewer's own last error line if it exits first."""
+    import subprocess
+    import tempfile
+    import time
+
+    env = dict(os.environ if env is None else env)
+    env.setdefault("RUST_LOG", "warn")
+    log = Path(tempfile.gettempdir()) / f"strainbeam_rerun_{os.getpid()}_{port}.log"
+    with open(log, "wb") as f:
+        proc = subprocess.Popen([viewer_binary(), *map(str, args)], env=env, start_new_session=True,
+                                stdout=subprocess.DEVNULL, stderr=f)
+    t_end = time.monotonic() + timeout
+    while not port_open(port):
+        if proc.poll() is not None:
+            lines = [ln for ln in log.read_text(errors="replace").splitlines() if "rror" in ln]
+            why = lines[-1].strip() if lines else f"exit code {proc.returncode}"
+            raise ViewerError(f"the rerun viewer stopped: {why[-300:]}")
+        if time.monotonic() > t_end:
+            raise ViewerError(f"the rerun viewer did not open port {port} within {timeout:g} s")
+        time.sleep(0.1)
+    return proc
+
+
+def stop_viewer(proc) -> None:
+    """Stop a viewer started by start_viewer (its whole process group)."""
+    import signal
+    import subprocess
+
+    if proc is None or proc.poll() is not None:
+        return
+    os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()

@@ -13,12 +13,8 @@ a display the bridge serves the web viewer instead), `serve_web` on 127.0.0.1 (w
 """
 from __future__ import annotations
 
-import os
-import signal
-import socket
 import subprocess
 import sys
-import time
 
 import numpy as np
 import rclpy
@@ -53,23 +49,6 @@ PARAMETERS = {
 
 class BridgeError(RuntimeError):
     """A parameter combination the bridge cannot serve."""
-
-
-def _port_open(port: int) -> bool:
-    with socket.socket() as s:
-        s.settimeout(0.2)
-        return s.connect_ex(("127.0.0.1", port)) == 0
-
-
-def _wait_port(port: int, proc: subprocess.Popen, timeout: float = 20.0) -> None:
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if _port_open(port):
-            return
-        if proc.poll() is not None:
-            raise BridgeError(f"the rerun viewer exited with code {proc.returncode} (port {port} in use?)")
-        time.sleep(0.1)
-    raise BridgeError(f"the rerun viewer did not open port {port} within {timeout:g} s")
 
 
 class RerunBridge(Node):
@@ -125,22 +104,20 @@ class RerunBridge(Node):
         if p["connect"]:
             sinks.append(rr.GrpcSink(str(p["connect"])))
             info.append(f"viewer {p['connect']}")
-        if spawn:
-            port = int(p["viewer_port"])
-            if not _port_open(port):  # else: a viewer is already there, as rerun's own spawn() does
-                proc = subprocess.Popen([rv.viewer_binary(), "--port", str(port), "--expect-data-soon"],
-                                        start_new_session=True, stdout=subprocess.DEVNULL)
-                _wait_port(port, proc)
-            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
-            info.append(f"native viewer on port {port}")
+        try:
+            if spawn:
+                port = int(p["viewer_port"])
+                if not rv.port_open(port):  # else: a viewer is already there, as rerun's own spawn() does
+                    rv.start_viewer(["--port", port, "--expect-data-soon"], port)  # left running for the user
+                sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
+                info.append(f"native viewer on port {port}")
+            if web:
+                g, w = int(p["grpc_port"]), int(p["web_port"])
+                self.children.append(rv.start_viewer(["--serve-web", "--bind", "127.0.0.1", "--port", g,
+                                                      "--web-viewer-port", w], g))
+        except rv.ViewerError as e:
+            raise BridgeError(str(e)) from None
         if web:
-            g, w = int(p["grpc_port"]), int(p["web_port"])
-            env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "warn"))
-            proc = subprocess.Popen([rv.viewer_binary(), "--serve-web", "--bind", "127.0.0.1", "--port", str(g),
-                                     "--web-viewer-port", str(w)], start_new_session=True, env=env,
-                                    stdout=subprocess.DEVNULL)
-            self.children.append(proc)
-            _wait_port(g, proc)
             sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{g}/proxy"))
             info.append(f"web viewer http://127.0.0.1:{w}/?url=rerun%2Bhttp://127.0.0.1:{g}/proxy")
         if not sinks:
@@ -285,12 +262,7 @@ class RerunBridge(Node):
         self.rec.flush()
         self.rec.disconnect()
         for proc in self.children:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGTERM)
-                try:
-                    proc.wait(timeout=5)
-                except subprocess.TimeoutExpired:
-                    os.killpg(proc.pid, signal.SIGKILL)
+            rv.stop_viewer(proc)
 
 
 def main(args=None) -> int:

@@ -343,6 +343,38 @@ def test_view_web_serves_on_loopback_only_and_stops_on_sigint(bag, tmp_path, rer
     assert not [ln for ln in listening.splitlines() if ln.split()[3].endswith(f":{web}")]  # the server is gone
 
 
+def test_view_streams_to_the_running_native_viewer(bag, tmp_path, rerun_env):
+    # a headless viewer stands in for the user's: `view` without --save/--web sends the run to it
+    from rerun.experimental import ViewerClient
+
+    port = _free_port()
+    viewer = rv.start_viewer(["--headless", "--port", port, "--hide-welcome-screen"], port, env=rerun_env)
+    try:
+        env = dict(rerun_env, DISPLAY=":99")
+        r = subprocess.run([sys.executable, "-m", "strainbeam_ros.cli", "view", str(bag), "--viewer-port", str(port),
+                            "--case", "hale_wing_flap"], env=env, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stderr
+        assert "31 samples, t = 0..0.3 s sent to the rerun viewer" in r.stdout
+        client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
+        want = {"/world/beam", "/world/gauges", "/plots/tip/z"}
+        t_end, paths = time.monotonic() + 30, set()
+        while not want <= paths and time.monotonic() < t_end:  # a stream is still arriving when it appears
+            time.sleep(0.2)
+            if client.get_state().recordings:
+                schema = client.get_recording_schema(paths_only=True)
+                paths = {e.entity_path for e in schema.entities}
+        assert want <= paths, paths
+        sim = [tl for tl in schema.timelines if tl.name == "sim_time"]
+        assert sim and sim[0].time_type == "duration" and sim[0].start == 0 and sim[0].end == 300_000_000
+    finally:
+        rv.stop_viewer(viewer)
+    # no viewer and none can start (no X server behind DISPLAY): one line, exit 2
+    r = subprocess.run([sys.executable, "-m", "strainbeam_ros.cli", "view", str(bag), "--viewer-port",
+                        str(_free_port())], env=dict(rerun_env, DISPLAY=":99"), capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the rerun viewer stopped" in r.stderr, r.stderr
+
+
 def test_case_from_the_bag_custom_data(tmp_path):
     synthetic_bag(tmp_path / "s", n=20, custom_data={"case": "cantilever_1m", "overrides": '["structure.elements=2"]'})
     run = br.load_run(tmp_path / "s")
