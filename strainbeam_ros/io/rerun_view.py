@@ -127,8 +127,8 @@ class Scene:
         span = float(node_s.max()) if node_s.size and node_s.max() > 0 else 1.0
         counts = [int(n) for n in member_node_counts]
         sc = cls(list(member_names), counts, node_s, span, strain, case=case)
-        sc.tip_node = (case.tip_member if case is not None else 0)
-        sc.tip_node = sc.offsets[sc.tip_node] + counts[sc.tip_node] - 1
+        tip_member = case.tip_member if case is not None else 0
+        sc.tip_node = sc.offsets[tip_member] + counts[tip_member] - 1
         if case is not None:
             sc.gauge_names = [g.name for g in case.gauges]
             if case.aero is not None:

@@ -224,7 +224,8 @@ def test_converted_file_verifies_and_holds_the_run(bag, tmp_path, rerun_env):
     # the external load arrow appears at its step, at the tip, pointing up
     arrows = column(ents["/world/loads"], "vectors")
     assert [len(a) for a in arrows] == [0] * LOAD_STEP + [1] * (T - LOAD_STEP)
-    assert arrows[-1][0][2] > 0 and abs(arrows[-1][0][0]) < 1e-6
+    np.testing.assert_allclose(np.array(arrows[-1][0]) / np.linalg.norm(arrows[-1][0]), np.array(LOAD) /
+                               np.linalg.norm(LOAD), atol=1e-6)  # a dead load: along its world-frame force
     origins = column(ents["/world/loads"], "origins")
     np.testing.assert_allclose(origins[-1][0], run.positions[-1, run.tip_node], atol=1e-5)
     lift = column(ents["/world/aero/lift"], "vectors")
@@ -382,3 +383,14 @@ def test_case_from_the_bag_custom_data(tmp_path):
     d, what = br.tip_displacement(run)
     assert what == "undeformed"
     np.testing.assert_allclose(d[:, 2], run.positions[:, -1, 2], atol=1e-12)  # undeformed tip at z = 0
+
+
+def test_the_view_and_plot_code_imports_no_ros():
+    # io/ is a plain library (the bridge in ros/ is the only ROS side of looking at runs)
+    code = ("import sys, strainbeam_ros.io.rerun_view, strainbeam_ros.io.plots, strainbeam_ros.io.beam_run, "
+            "strainbeam_ros.io.bag_arrays, strainbeam_ros.commands.view, strainbeam_ros.commands.plot\n"
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosidl_runtime_py', 'rpyutils', "
+            "'geometry_msgs', 'strainbeam_msgs', 'std_msgs', 'sensor_msgs')]\n"
+            "print(bad); sys.exit(1 if bad else 0)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
