@@ -3,7 +3,7 @@
     strainbeam view BAG [--save FILE.rrd] [--web [--web-port P] [--grpc-port G]] [--viewer-port P]
                         [--case CASE [--set K=V ...]] [--strain eps_x|kappa_x|kappa_y|kappa_z]
 
-Without --save or --web it streams to the native viewer (the one on --viewer-port, or a new one:
+BAG may also be the folder of `strainbeam simulate --out DIR` (its DIR/bag).  Without --save or --web it streams to the native viewer (the one on --viewer-port, or a new one:
 needs a display).  --save only writes the
 .rrd; --web serves the web viewer on 127.0.0.1 until Ctrl-C (the file is --save's, or a temporary one).
 The case (for gauges, wing outline, flaps, the undeformed tip) is --case, or the bag's custom
@@ -62,10 +62,13 @@ def load(args):
 
     if args.overrides and not args.case:
         raise CommandError(f"{args.command}: --set needs --case")
-    if not Path(args.bag).exists():
+    bag = Path(args.bag)
+    if not bag.exists():
         raise CommandError(f"{args.command}: no bag at {args.bag}")
+    if bag.is_dir() and not any(bag.glob("*.mcap")) and (bag / "bag").is_dir():
+        bag = bag / "bag"  # the output folder of `strainbeam simulate --out DIR`
     try:
-        return br.load_run(args.bag, case=args.case, overrides=args.overrides)
+        return br.load_run(bag, case=args.case, overrides=args.overrides)
     except (BagReadError, br.RunError, CdrError, McapError) as e:
         raise CommandError(f"{args.command}: {args.bag}: {e}") from None
     except OSError as e:

@@ -276,6 +276,9 @@ def test_view_save_writes_the_file_and_bad_bags_are_one_line_exit_2(bag, tmp_pat
     assert main(["view", str(bag), "--save", str(out), "--case", "hale_wing_flap"]) == 0
     assert out.is_file() and out.stat().st_size > 10_000
     assert "31 samples" in capsys.readouterr().out
+    # the folder `strainbeam simulate --out DIR` writes (DIR/bag) is taken for its bag
+    assert main(["view", str(bag.parent), "--save", str(out)]) == 0
+    assert "31 samples" in capsys.readouterr().out
     bad_file = tmp_path / "not_a_bag.mcap"
     bad_file.write_text("hello")
     empty = tmp_path / "empty"
