@@ -3,11 +3,12 @@
     strainbeam view BAG [--save FILE.rrd] [--web [--web-port P] [--grpc-port G]] [--viewer-port P]
                         [--case CASE [--set K=V ...]] [--strain eps_x|kappa_x|kappa_y|kappa_z]
 
-BAG may also be the folder of `strainbeam simulate --out DIR` (its DIR/bag).  Without --save or --web it streams to the native viewer (the one on --viewer-port, or a new one:
-needs a display).  --save only writes the
-.rrd; --web serves the web viewer on 127.0.0.1 until Ctrl-C (the file is --save's, or a temporary one).
-The case (for gauges, wing outline, flaps, the undeformed tip) is --case, or the bag's custom
-data `case`; without one the view shows what the messages hold.
+BAG is a bag folder, a .mcap file, or the folder `strainbeam simulate --out DIR` writes (DIR/bag).
+Without --save or --web it streams to the native viewer (the one on --viewer-port, or a new one:
+needs a display).  --save only writes the .rrd; --web serves the web viewer on 127.0.0.1 until
+Ctrl-C (the file is --save's, or a temporary one).  The case (for gauges, wing outline, flaps,
+the undeformed tip) is --case, or the bag's custom data `case`; without one the view shows what
+the messages hold.
 """
 from __future__ import annotations
 
