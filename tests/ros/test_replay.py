@@ -245,6 +245,7 @@ def test_replay_delivers_the_recorded_bytes_in_order_at_the_recorded_rate(bag, h
     span = (pts[-1][0] - pts[0][0]) / rate  # the bag span at this rate: 2 s / rate
     # the wall span first -> last delivered is that within 5 %
     drift = _drift(pts, rate)
+    print(f"replay at rate {rate:g}: wall span = bag span / rate {100 * drift / span:+.2f} %")
     assert abs(drift) < 0.05 * span, (drift, span, "first to last:", pts[-1][1] - pts[0][1])
 
 
