@@ -120,7 +120,7 @@ def _spawn(run_, args, span, t0) -> int:
     port = args.viewer_port
     if not rv.port_open(port):
         try:
-            rv.start_viewer(["--port", port, "--expect-data-soon"], port)
+            rv.start_viewer(["--port", port, "--expect-data-soon"], port, outlive=True)  # the user's window
         except rv.ViewerError as e:
             raise CommandError(f"view: {e}") from None
     sc = rv.Scene.from_run(run_, args.strain)
@@ -137,18 +137,20 @@ def _serve_web(path: Path, args) -> int:
     """The viewer binary serving `path` on loopback only, until Ctrl-C/SIGTERM or until it exits."""
     from ..io import rerun_view as rv
 
-    try:
-        proc = rv.start_viewer([path, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", args.web_port,
-                                "--port", args.grpc_port], args.web_port, timeout=30)
-    except rv.ViewerError as e:
-        raise CommandError(f"view: {e} (ports {args.web_port}/{args.grpc_port} in use?)") from None
     stop = {"sig": None}
 
     def on_signal(signum, frame):
         stop["sig"] = signum
 
+    # handlers first: a Ctrl-C while the viewer starts must still stop it
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    proc = None
     try:
+        try:
+            proc = rv.start_viewer([path, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", args.web_port,
+                                    "--port", args.grpc_port], args.web_port, timeout=30)
+        except rv.ViewerError as e:
+            raise CommandError(f"view: {e} (ports {args.web_port}/{args.grpc_port} in use?)") from None
         print(f"view: web viewer at http://127.0.0.1:{args.web_port}/?url=rerun%2Bhttp://127.0.0.1:"
               f"{args.grpc_port}/proxy (Ctrl-C to stop)", flush=True)
         while stop["sig"] is None and proc.poll() is None:

@@ -534,10 +534,24 @@ def port_open(port: int) -> bool:
         return s.connect_ex(("127.0.0.1", port)) == 0
 
 
-def start_viewer(args: list, port: int, timeout: float = 20.0, env: dict | None = None):
-    """Start the viewer binary with `args` in its own session (it outlives this process unless stopped)
-    and wait until it listens on `port`; its log goes to a file in the temp folder.  Raises ViewerError
-    with the viewer's own last error line if it exits first."""
+def _die_with_parent() -> None:
+    """preexec_fn: SIGTERM this child when the process that started it dies (Linux prctl), so a viewer
+    serving for us is not left behind even if we are killed with SIGKILL."""
+    import ctypes
+    import signal
+
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def start_viewer(args: list, port: int, timeout: float = 20.0, env: dict | None = None, outlive: bool = False):
+    """Start the viewer binary with `args` in its own session and wait until it listens on `port`; its
+    log goes to a file in the temp folder.  outlive=False: it is stopped when this process dies (a
+    server or a headless renderer of ours); True: it stays (a viewer window for the user).  Raises
+    ViewerError with the viewer's own last error line if it exits first; the viewer is stopped if
+    the wait fails or is interrupted."""
     import subprocess
     import tempfile
     import time
@@ -547,16 +561,20 @@ def start_viewer(args: list, port: int, timeout: float = 20.0, env: dict | None 
     log = Path(tempfile.gettempdir()) / f"strainbeam_rerun_{os.getpid()}_{port}.log"
     with open(log, "wb") as f:
         proc = subprocess.Popen([viewer_binary(), *map(str, args)], env=env, start_new_session=True,
-                                stdout=subprocess.DEVNULL, stderr=f)
-    t_end = time.monotonic() + timeout
-    while not port_open(port):
-        if proc.poll() is not None:
-            lines = [ln for ln in log.read_text(errors="replace").splitlines() if "rror" in ln]
-            why = lines[-1].strip() if lines else f"exit code {proc.returncode}"
-            raise ViewerError(f"the rerun viewer stopped: {why[-300:]}")
-        if time.monotonic() > t_end:
-            raise ViewerError(f"the rerun viewer did not open port {port} within {timeout:g} s")
-        time.sleep(0.1)
+                                stdout=subprocess.DEVNULL, stderr=f, preexec_fn=None if outlive else _die_with_parent)
+    try:
+        t_end = time.monotonic() + timeout
+        while not port_open(port):
+            if proc.poll() is not None:
+                lines = [ln for ln in log.read_text(errors="replace").splitlines() if "rror" in ln]
+                why = lines[-1].strip() if lines else f"exit code {proc.returncode}"
+                raise ViewerError(f"the rerun viewer stopped: {why[-300:]}")
+            if time.monotonic() > t_end:
+                raise ViewerError(f"the rerun viewer did not open port {port} within {timeout:g} s")
+            time.sleep(0.1)
+    except BaseException:  # also KeyboardInterrupt: never leave a half-started viewer behind
+        stop_viewer(proc)
+        raise
     return proc
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 
 import numpy as np
 import rclpy
@@ -47,13 +48,16 @@ PARAMETERS = {
 }
 
 
+POSES_GRACE_S = 1.0  # wall s that beam/poses waits for a beam/state before it draws the beam alone
+
+
 class BridgeError(RuntimeError):
     """A parameter combination the bridge cannot serve."""
 
 
 class RerunBridge(Node):
-    def __init__(self, **overrides):
-        super().__init__("strainbeam_rerun_bridge")
+    def __init__(self, context=None, **overrides):
+        super().__init__("strainbeam_rerun_bridge", context=context)
         for name, default in PARAMETERS.items():
             self.declare_parameter(name, overrides.get(name, default))
         p = {name: self.get_parameter(name).value for name in PARAMETERS}
@@ -77,6 +81,7 @@ class RerunBridge(Node):
         self.last_odom: dict | None = None
         self.last_deflection: dict[str, float] = {}
         self.loads: br.LoadSet | None = None
+        self.first_pose_wall = 0.0
         self._last_beam: dict | None = None  # the latest beam sample sent (aero arrows hang on its shape)
         self.samples = 0
         q = int(p["queue_depth"])
@@ -108,7 +113,7 @@ class RerunBridge(Node):
             if spawn:
                 port = int(p["viewer_port"])
                 if not rv.port_open(port):  # else: a viewer is already there, as rerun's own spawn() does
-                    rv.start_viewer(["--port", port, "--expect-data-soon"], port)  # left running for the user
+                    rv.start_viewer(["--port", port, "--expect-data-soon"], port, outlive=True)  # the user's window
                 sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{port}/proxy"))
                 info.append(f"native viewer on port {port}")
             if web:
@@ -139,6 +144,8 @@ class RerunBridge(Node):
 
     def _on_poses(self, msg):
         if not self.have_state:  # beam/poses only stands in for a graph without beam/state
+            if not self.pose_rows:
+                self.first_pose_wall = time.monotonic()
             self.pose_rows.append(self._row(br.poses_from_msg(msg)))
 
     def _on_odom(self, msg):
@@ -191,6 +198,9 @@ class RerunBridge(Node):
         return sc
 
     def flush(self) -> None:
+        if not self.have_state and self.pose_rows and self.scene is None and \
+                time.monotonic() - self.first_pose_wall < POSES_GRACE_S:
+            return  # the solver publishes beam/poses just before beam/state: wait for the latter
         rows = self.beam_rows if self.have_state else self.pose_rows
         if self.have_state:
             self.pose_rows.clear()

@@ -91,3 +91,46 @@ def test_bad_parameters_are_one_line_exit_2(tmp_path):
         text = p.communicate(timeout=30)[0]
         assert p.returncode == 2, text
         assert why in text and "Traceback" not in text, text
+
+
+def test_beam_poses_stand_in_only_without_beam_state(tmp_path, monkeypatch):
+    # in-process, callbacks called directly: the solver publishes beam/poses just before beam/state,
+    # so a flush between the two must not draw the beam from the poses (another member layout)
+    from geometry_msgs.msg import Pose, PoseArray
+    from strainbeam_msgs.msg import BeamState
+    from strainbeam_ros.ros import rerun_bridge as rb
+
+    def poses(k):
+        return PoseArray(poses=[Pose() for _ in range(5)])
+
+    def state(k):
+        m = BeamState(node_poses=[Pose() for _ in range(5)], member_names=["wing"], member_node_counts=[5],
+                      strain=[0.0] * 8)
+        m.header.stamp.nanosec = k * 1_000_000
+        return m
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=_domain())
+    try:
+        node = rb.RerunBridge(context=ctx, save=str(tmp_path / "a.rrd"), spawn=False)
+        node._on_poses(poses(0))
+        node.flush()  # within the grace time: nothing drawn yet
+        assert node.scene is None
+        node._on_state(state(0))
+        node._on_poses(poses(1))
+        node._on_state(state(1))
+        node.flush()
+        assert node.scene.member_names == ["wing"] and node.samples == 2
+        node.close()
+        node.destroy_node()
+
+        alone = rb.RerunBridge(context=ctx, save=str(tmp_path / "b.rrd"), spawn=False)
+        monkeypatch.setattr(rb, "POSES_GRACE_S", 0.0)  # no beam/state in this graph
+        alone._on_poses(poses(0))
+        alone.flush()
+        assert alone.scene.member_names == ["beam"] and alone.samples == 1
+        alone.close()
+        alone.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+
