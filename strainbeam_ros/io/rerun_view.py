@@ -104,7 +104,7 @@ class Scene:
         """A scene for a whole recorded run: scales from the largest values of the run."""
         sc = cls.for_beam(run.member_names, run.member_node_counts, br.node_arclength(run), run.case, strain)
         sc.tip_node = run.tip_node
-        sc.eye = _eye(run.positions)
+        sc.eye = camera_for(run.positions)
         sc.tip_reference, sc.tip_reference_name = br.reference_tip(run)
         if run.strain is not None:
             sc.strain_limit = _nice_limit(np.abs(run.strain_component(strain)).max())
@@ -407,7 +407,7 @@ class _Shape:
         return br.point_on_member(self, self.scene.node_s, member, s)
 
 
-def _eye(positions: np.ndarray) -> tuple:
+def camera_for(positions: np.ndarray) -> tuple:
     """A camera ahead of the beam, to its side and above, looking at the middle of the swept volume."""
     lo, hi = positions.reshape(-1, 3).min(axis=0), positions.reshape(-1, 3).max(axis=0)
     target = 0.5 * (lo + hi)

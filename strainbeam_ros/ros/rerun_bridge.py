@@ -194,7 +194,7 @@ class RerunBridge(Node):
             ref = R.T @ (first["positions"][sc.tip_node] - P)
             sc.tip_reference_name = f"t = {first['t']:g} s"
         sc.tip_reference = ref
-        sc.eye = rv._eye(first["positions"][None])
+        sc.eye = rv.camera_for(first["positions"][None])
         return sc
 
     def flush(self) -> None:
