@@ -353,7 +353,8 @@ def cmd_simulate(args) -> int:
             bag_dir = Path(args.out) / "bag"
             _clear_old_bag(bag_dir)
             try:
-                sink = BagSink(case, system, aero_model, server, bag_dir)
+                sink = BagSink(case, system, aero_model, server, bag_dir, case_ref=str(path),
+                               overrides=args.overrides)
             except BagWriteError as e:
                 raise OutputError(str(e)) from None
         try:

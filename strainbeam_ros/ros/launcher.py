@@ -81,10 +81,10 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
     if record:
         # the solver <-> aero node protocol (several messages per step) is not part of the run's record
         nodes.append(("recorder", "strainbeam_ros.ros.recorder_node", {
-            "output": record, "exclude": "[/rosout,/parameter_events,/aero/motion,/aero/loads]"}))
+            "output": record, "exclude": "[/rosout,/parameter_events,/aero/motion,/aero/loads]", **common}))
         params["wait_for_all_topics"] = True  # the bag starts with the initial state
     if viz:
-        nodes.append(("rerun_bridge", "strainbeam_ros.ros.rerun_bridge", {}))
+        nodes.append(("rerun_bridge", "strainbeam_ros.ros.rerun_bridge", dict(common)))
     if controller:
         params["lockstep_trigger"] = "command"
         nodes.append(("controller", "strainbeam_ros.ros.controller_node", {}))

@@ -10,6 +10,8 @@ Log time = sim time in ns, as the recorder does.
 """
 from __future__ import annotations
 
+import json
+
 from rclpy.serialization import serialize_message
 
 from ..core import solvers
@@ -34,10 +36,13 @@ def build(case, aero_mode: str = "node", modes: int | None = None, about: str | 
 class BagSink:
     """Writes every state `solvers.simulate` reports (its `on_step`) as the nodes would publish it."""
 
-    def __init__(self, case, system, aero, server, bag_dir, frame_prefix: str = ""):
+    def __init__(self, case, system, aero, server, bag_dir, frame_prefix: str = "", case_ref: str | None = None,
+                 overrides=()):
         self.case, self.system, self.aero, self.server = case, system, aero, server
         self.out = outputs.Outputs(case, system, frame_prefix, aero if server is None and aero is not None else None)
-        self.bag = BagWriter(bag_dir)
+        # the case travels with the bag (rosbag2 custom_data), so view/plot can rebuild modes and geometry
+        custom = {"case": case_ref, "overrides": json.dumps(list(overrides))} if case_ref else None
+        self.bag = BagWriter(bag_dir, custom_data=custom)
         for topic, ty in outputs.topic_types(case, aero is not None).items():
             self.bag.add_topic(topic, ty)
         self.messages = 0
@@ -67,6 +72,6 @@ def record(case, bag_dir, duration: float | None = None, aero_mode: str = "node"
            about: str | None = None, frame_prefix: str = "", progress=None):
     """Simulate the case into a bag folder; returns the core's TransientResult."""
     system, aero, server = build(case, aero_mode, modes, about)
-    with BagSink(case, system, aero, server, bag_dir, frame_prefix) as sink:
+    with BagSink(case, system, aero, server, bag_dir, frame_prefix, case_ref=case.name) as sink:
         return solvers.simulate(case, system, duration, progress=progress, record_nodes=False,
                                 on_step=sink.on_step)

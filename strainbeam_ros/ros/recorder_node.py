@@ -11,6 +11,7 @@ CDR bytes), else the latest /clock (0 before the first).  SIGINT/SIGTERM finaliz
 """
 from __future__ import annotations
 
+import json
 import importlib
 import signal
 import sys
@@ -35,6 +36,8 @@ PARAMETERS = {
     "max_chunk_duration": 1.0,  # s of sim time a chunk may span: the loss bound after SIGKILL
     "discovery_period": 0.1,  # s (wall) between graph scans for new topics
     "queue_depth": 1000,  # keep_last depth of each subscription: room while the recorder catches up
+    "case": "",  # the run's case (name or file), stored in the bag's custom_data for view/plot
+    "overrides": [""],  # its --set overrides, stored likewise (JSON list)
 }
 CLOCK_TOPIC = "/clock"
 
@@ -75,8 +78,11 @@ class RecorderNode(Node):
         self.wanted = {absolute_topic(t) for t in p["topics"] if t}
         self.exclude = {absolute_topic(t) for t in p["exclude"] if t}
         output = p["output"] or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+        custom = None
+        if p["case"]:
+            custom = {"case": p["case"], "overrides": json.dumps([o for o in p["overrides"] if o])}
         self.bag = BagWriter(output, chunk_size=int(p["chunk_size"]), compression=p["compression"],
-                             max_chunk_duration_ns=int(round(p["max_chunk_duration"] * 1e9)))
+                             max_chunk_duration_ns=int(round(p["max_chunk_duration"] * 1e9)), custom_data=custom)
         self.clock_ns = 0
         self.subs: dict[str, object] = {}
         self.skipped: set[str] = set()  # topics that cannot be recorded (warned once)
