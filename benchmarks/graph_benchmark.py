@@ -118,7 +118,7 @@ def _embedded(duration):
     from strainbeam_ros.core.integrators import generalized_alpha as ga
 
     tr = case.transient
-    p = ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance)
+    p = ga.AlphaParams.of(tr)
     for s, _ in solvers.trajectory(system, s, tr.dt, int(round(duration / tr.dt)), p):
         pass
     return duration / (time.perf_counter() - t0)

@@ -334,16 +334,12 @@ def cmd_simulate(args) -> int:
     info = _solver_info(system, modes, idx)
     free = system.n_body > 0
     server = None
+    aero_model = system.aero
     if case.aero is not None and args.aero == "node":
         from .core.aero import partitioned
         from .core.integrators import generalized_alpha as ga
 
-        tr = case.transient
-        server = partitioned.InflowServer(system.aero, ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance))
-        aero_model = system.aero
-        system = partitioned.partition(system, server)
-    else:
-        aero_model = system.aero
+        system, server = partitioned.in_process(system, ga.AlphaParams.of(case.transient))
     bar = _Progress(not args.json, case.name)
     sink = None
     try:

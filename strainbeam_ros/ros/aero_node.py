@@ -14,12 +14,12 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import numpy as np
 import rclpy
 import rclpy.executors
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from rclpy.serialization import deserialize_message
+from strainbeam_msgs.msg import AeroState, StripLoads, StripMotion
 
 from ..config import ConfigError, load_case, resolve_case_path
 from ..core import structure as stc
@@ -49,14 +49,13 @@ class AeroNode(Node):
             raise ConfigError(f"{p['case']}: aero: the case has no aero section (nothing for an aero node to do)")
         asm = stc.assemble(self.case)
         self.model = AeroModel(asm, self.case.aero)
-        tr = self.case.transient
-        self.server = pt.InflowServer(self.model, ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance))
+        self.server = pt.InflowServer(self.model, ga.AlphaParams.of(self.case.transient))
         self.members = [asm.structure.members[m].name for m in self.case.aero.members]
         self.body = p["frame_prefix"] + frames.BODY_FRAME
-        self.pub_loads = self.create_publisher(messages_type("StripLoads"), "aero/loads", COUPLING_QOS)
-        self.pub_state = self.create_publisher(messages_type("AeroState"), "aero/state", 10)
+        self.pub_loads = self.create_publisher(StripLoads, "aero/loads", COUPLING_QOS)
+        self.pub_state = self.create_publisher(AeroState, "aero/state", 10)
         # raw subscription + our own deserialize: measured lower latency than rclpy's typed take
-        self.create_subscription(messages_type("StripMotion"), "aero/motion", self._on_raw_motion, COUPLING_QOS,
+        self.create_subscription(StripMotion, "aero/motion", self._on_raw_motion, COUPLING_QOS,
                                  raw=True)
         self.wind = None  # (start time ns, wind in G): this node owns the aerodynamics, so it applies it
         if self.case.aero.wind_input:
@@ -73,7 +72,7 @@ class AeroNode(Node):
             self.get_logger().warn(f"rejected wind: {e}", throttle_duration_sec=1.0)
 
     def _on_raw_motion(self, data: bytes):
-        self._on_motion(deserialize_message(data, messages_type("StripMotion")))
+        self._on_motion(deserialize_message(data, StripMotion))
 
     def _on_motion(self, msg):
         req = messages.load_request(msg)
@@ -99,12 +98,6 @@ class AeroNode(Node):
         self._published_step = st.step
         for msg in outputs.aero_states(self.case, self.model, st.t, st.lam, aev):
             self.pub_state.publish(msg)
-
-
-def messages_type(name: str):
-    import strainbeam_msgs.msg as sm
-
-    return getattr(sm, name)
 
 
 def main(args=None):

@@ -6,6 +6,7 @@ vector is converted to REP-103 axes by frames.py.  Tested on its own (tests/ros/
 from __future__ import annotations
 
 import array
+import importlib
 import math
 
 import numpy as np
@@ -16,6 +17,28 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
 from . import frames
+
+
+class UnknownMessageType(LookupError):
+    """A type name that is malformed or not installed here."""
+
+
+def message_class(type_name: str):
+    """The Python class of `pkg/msg/Type` (or the older `pkg/Type`); UnknownMessageType otherwise."""
+    parts = type_name.split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3 or parts[1] != "msg" or not all(parts):
+        raise UnknownMessageType(f"not a message type name: {type_name!r}")
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
+    except (ImportError, AttributeError):
+        raise UnknownMessageType(f"message type {type_name} is not installed") from None
+
+
+def stamp_ns(stamp) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds (the inverse of stamp())."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def stamp(t: float) -> Time:
@@ -275,4 +298,4 @@ def wind_from_msg(msg) -> tuple[int, np.ndarray]:
         raise CommandError("non-finite wind")
     if msg.header.frame_id and not msg.header.frame_id.endswith(frames.WORLD_FRAME):
         raise CommandError(f"wind must be given in the world frame, got frame {msg.header.frame_id!r}")
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, frames.vector_from_ros(v)
+    return stamp_ns(msg.header.stamp), frames.vector_from_ros(v)

@@ -27,9 +27,7 @@ def build(case, aero_mode: str = "node", modes: int | None = None, about: str | 
     server = None
     aero = system.aero
     if case.aero is not None and aero_mode == "node":
-        tr = case.transient
-        server = partitioned.InflowServer(aero, ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance))
-        system = partitioned.partition(system, server)
+        system, server = partitioned.in_process(system, ga.AlphaParams.of(case.transient))
     return system, aero, server
 
 

@@ -12,7 +12,6 @@ CDR bytes), else the latest /clock (0 before the first).  SIGINT/SIGTERM finaliz
 from __future__ import annotations
 
 import json
-import importlib
 import signal
 import sys
 import time
@@ -25,6 +24,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..io.bag import BagWriteError, BagWriter, UnknownTypeError, has_leading_stamp, leading_stamp_ns
 from ..io.bag.writer import absolute_topic, qos_profile, qos_yaml
+from .messages import UnknownMessageType, message_class
 
 # every parameter with its default, in one place
 PARAMETERS = {
@@ -61,11 +61,6 @@ def adapted_qos(offered, depth: int) -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
-
-
-def message_class(type_name: str):
-    pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 class RecorderNode(Node):
@@ -122,7 +117,7 @@ class RecorderNode(Node):
                 cls = message_class(type_name)
                 stamped = has_leading_stamp(type_name)
                 self.bag.add_topic(topic, type_name, qos_yaml([offered_profile(q) for q in offered]))
-            except (ImportError, AttributeError, ValueError, UnknownTypeError) as e:
+            except (UnknownMessageType, ValueError, UnknownTypeError) as e:
                 self._skip(topic, f"type {type_name} is not available here ({e})")
                 continue
             self.subs[topic] = self.create_subscription(

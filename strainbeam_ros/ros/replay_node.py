@@ -22,7 +22,6 @@ With `clock`, /clock is made from the bag time and a recorded /clock topic is no
 """
 from __future__ import annotations
 
-import importlib
 import math
 import threading
 import time
@@ -40,6 +39,7 @@ from std_srvs.srv import Trigger
 from strainbeam_msgs.srv import Seek, SetRate
 
 from ..io.bag import bag_info, read_messages
+from . import messages
 
 CLOCK_TOPIC = "/clock"
 
@@ -100,16 +100,11 @@ def _check_number(name: str, value: float, positive: bool) -> float:
 
 
 def message_class(type_name: str):
-    """The Python class of `pkg/msg/Type` (or the older `pkg/Type`)."""
-    parts = type_name.split("/")
-    if len(parts) == 2:
-        parts = [parts[0], "msg", parts[1]]
-    if len(parts) != 3 or parts[1] != "msg" or not all(parts):
-        raise ReplayError(f"not a message type name: {type_name!r}")
+    """The Python class of a recorded type name; ReplayError when it is not usable here."""
     try:
-        return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
-    except (ImportError, AttributeError):
-        raise ReplayError(f"message type {type_name} is not installed") from None
+        return messages.message_class(type_name)
+    except messages.UnknownMessageType as e:
+        raise ReplayError(str(e)) from None
 
 
 def _policy(enum, value, default):

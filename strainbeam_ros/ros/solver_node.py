@@ -86,7 +86,7 @@ class SolverNode(Node):
             self.system = partitioned.partition(self.system, self.link)
         tr = self.case.transient
         self.dt = tr.dt
-        self.alpha = ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance)
+        self.alpha = ga.AlphaParams.of(tr)
         self.duration = p["duration"] or tr.duration
         self.n_steps = int(round(self.duration / self.dt))
         self.tip = self.system.asm.tip_node(self.case.tip_member)
@@ -98,7 +98,7 @@ class SolverNode(Node):
         publish_aero = self.case.aero is not None and self.link is None
         self.out = outputs.Outputs(self.case, self.system, p["frame_prefix"],
                                    self.embedded_aero if publish_aero else None)
-        self.pubs = {topic: self.create_publisher(_msg_class(ty), topic, 10)
+        self.pubs = {topic: self.create_publisher(messages.message_class(ty), topic, 10)
                      for topic, ty in outputs.topic_types(self.case, publish_aero).items()}
         self.pub_poses = self.pubs["beam/poses"]
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -180,7 +180,7 @@ class SolverNode(Node):
             self.get_logger().warn(f"rejected external loads: {e}", throttle_duration_sec=1.0)
             self._diagnose(level=1, message=f"rejected external loads: {e}")
             return
-        self.applied = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, loads)
+        self.applied = (messages.stamp_ns(msg.header.stamp), loads)
 
     def _on_wind(self, msg):
         try:
@@ -193,7 +193,7 @@ class SolverNode(Node):
     def _on_command(self, msg: JointState):
         try:
             self.deflections.update(messages.deflections_from_joint_state(msg, self.surfaces))
-            self.last_command_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            self.last_command_ns = messages.stamp_ns(msg.header.stamp)
         except messages.CommandError as e:
             self.rejected += 1
             self.get_logger().warn(f"rejected control command: {e}", throttle_duration_sec=1.0)
@@ -284,13 +284,6 @@ class SolverNode(Node):
             "aero_wait_s": "0" if self.link is None else f"{self.link.wait_s:.4f}",
             "wall_step_s": f"{self.wall_step_s:.4f}", "wall_publish_s": f"{self.wall_publish_s:.4f}"},
             level, message))
-
-
-def _msg_class(type_name: str):
-    import importlib
-
-    pkg, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def _stations(case) -> dict:

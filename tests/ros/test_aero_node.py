@@ -2,8 +2,6 @@
 (monolithic) model: static tip within 0.5 %, 25 m/s LCO amplitude and frequency within 2 %; a
 missing aero node is reported, not a hang."""
 import os
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -16,22 +14,7 @@ from strainbeam_msgs.msg import AeroState  # noqa: E402
 
 from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
 from strainbeam_ros.core import solvers  # noqa: E402
-
-
-def _domain():
-    return 20 + (os.getpid() * 7 + int(time.time() * 1000)) % 200
-
-
-def _env(domain):
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                ROS_PYTHON_CHECK_FIELDS="1", OPENBLAS_NUM_THREADS="1")
-
-
-def _spawn(domain, module, *params):
-    args = [sys.executable, "-m", f"strainbeam_ros.ros.{module}", "--ros-args"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.Popen(args, env=_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+from graph_helpers import domain as graph_domain, spawn  # noqa: E402
 
 
 def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
@@ -51,8 +34,8 @@ def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         if aero:
-            procs.append(_spawn(domain, "aero_node", "case:=hale_wing_aero"))
-        solver = _spawn(domain, "solver_node", "case:=hale_wing_aero", f"duration:={duration}",
+            procs.append(spawn(domain, "aero_node", "case:=hale_wing_aero"))
+        solver = spawn(domain, "solver_node", "case:=hale_wing_aero", f"duration:={duration}",
                         "wait_for_subscribers:=1", *solver_params)
         procs.append(solver)
         t_end = time.monotonic() + timeout
@@ -92,7 +75,7 @@ def _lco(t, z):
 
 
 def test_node_mode_static_state_and_motion_follow_the_embedded_model():
-    code, out, tips, aero_states = _run_graph(_domain(), 0.5)
+    code, out, tips, aero_states = _run_graph(graph_domain(), 0.5)
     assert code == 0, out
     t_ref, p_ref = _embedded(0.5)
     stamps = sorted(tips)
@@ -111,7 +94,7 @@ def test_node_mode_static_state_and_motion_follow_the_embedded_model():
 
 def test_a_missing_aero_node_is_reported_not_a_hang():
     t0 = time.monotonic()
-    code, out, tips, _ = _run_graph(_domain(), 0.1, "aero_startup_timeout:=2.0", aero=False, timeout=60)
+    code, out, tips, _ = _run_graph(graph_domain(), 0.1, "aero_startup_timeout:=2.0", aero=False, timeout=60)
     assert code == 3
     assert "no aero node" in out and "aero_mode:=embedded" in out
     assert time.monotonic() - t0 < 30
@@ -120,7 +103,7 @@ def test_a_missing_aero_node_is_reported_not_a_hang():
 @pytest.mark.slow
 def test_node_mode_lco_matches_the_embedded_lco():
     duration = 100.0
-    code, out, tips, _ = _run_graph(_domain(), duration, "publish_every:=2", timeout=1500)
+    code, out, tips, _ = _run_graph(graph_domain(), duration, "publish_every:=2", timeout=1500)
     assert code == 0, out
     stamps = sorted(tips)
     t = np.array(stamps) * 1e-9

@@ -2,8 +2,6 @@
 strain-feedback controller, each in its own process.  Closed loop must cut the 25 m/s LCO tip
 amplitude at least in half against open loop (the same harness with the controller disabled)."""
 import os
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -15,25 +13,14 @@ from geometry_msgs.msg import PoseArray  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
+from graph_helpers import domain as graph_domain, spawn  # noqa: E402
+
 DURATION = 20.0
 OVERRIDES = "overrides:=['transient.perturbation=0.3']"  # a larger seed: the LCO grows within the run
 
 
-def _domain():
-    return 20 + (os.getpid() * 13 + int(time.time() * 1000)) % 200
-
-
-def _spawn(env, module, *params):
-    args = [sys.executable, "-m", f"strainbeam_ros.ros.{module}", "--ros-args"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
 def _loop(enabled: bool):
-    domain = _domain()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_PYTHON_CHECK_FIELDS="1", OPENBLAS_NUM_THREADS="1")
+    domain = graph_domain()
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -48,9 +35,9 @@ def _loop(enabled: bool):
         node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, qos)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        procs.append(_spawn(env, "aero_node", "case:=hale_wing_flap", OVERRIDES))
-        procs.append(_spawn(env, "controller_node", f"enabled:={str(enabled).lower()}"))
-        solver = _spawn(env, "solver_node", "case:=hale_wing_flap", OVERRIDES, "pace:=lockstep",
+        procs.append(spawn(domain, "aero_node", "case:=hale_wing_flap", OVERRIDES))
+        procs.append(spawn(domain, "controller_node", f"enabled:={str(enabled).lower()}"))
+        solver = spawn(domain, "solver_node", "case:=hale_wing_flap", OVERRIDES, "pace:=lockstep",
                         "lockstep_trigger:=command", f"duration:={DURATION}", "wait_for_subscribers:=1")
         procs.append(solver)
         t_end = time.monotonic() + 900

@@ -1,8 +1,6 @@
 """Run-time inputs over real DDS: loads/external at a named station moves the beam exactly as the
 core's AppliedLoad does; a bad load message is rejected, counted on /diagnostics, and the run goes on."""
 import os
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -19,20 +17,17 @@ from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
 from strainbeam_ros.core import solvers  # noqa: E402
 from strainbeam_ros.core import structure as stc  # noqa: E402
 from strainbeam_ros.core.integrators import generalized_alpha as ga  # noqa: E402
+from graph_helpers import domain as graph_domain, spawn  # noqa: E402
 
 STEPS = 8
 OVERRIDES = "overrides:=['loads.points=[]']"
-
-
-def _domain():
-    return 20 + (os.getpid() * 19 + int(time.time() * 1000)) % 200
 
 
 def _core_tip_z(force_z):
     case = load_case(resolve_case_path("cantilever_1m"), ["loads.points=[]"])
     system, _, _ = solvers.build_system(case)
     tr = case.transient
-    p = ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance)
+    p = ga.AlphaParams.of(tr)
     s = solvers.initial(system, case)
     tip = system.asm.tip_node(case.tip_member)
     out = []
@@ -44,14 +39,9 @@ def _core_tip_z(force_z):
 
 
 def test_external_load_at_the_tip_station_and_a_rejected_one():
-    domain = _domain()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_PYTHON_CHECK_FIELDS="1", OPENBLAS_NUM_THREADS="1")
-    args = [sys.executable, "-m", "strainbeam_ros.ros.solver_node", "--ros-args"]
-    for prm in ("case:=cantilever_1m", OVERRIDES, "pace:=lockstep", f"duration:={STEPS * 1e-3}",
-                "wait_for_subscribers:=1"):
-        args += ["-p", prm]
-    proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    domain = graph_domain()
+    proc = spawn(domain, "solver_node", "case:=cantilever_1m", OVERRIDES, "pace:=lockstep",
+                 f"duration:={STEPS * 1e-3}", "wait_for_subscribers:=1")
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)

@@ -19,20 +19,11 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from strainbeam_msgs.srv import StepN  # noqa: E402
 
 from strainbeam_ros.io.bag import bag_info, read_messages  # noqa: E402
+from strainbeam_ros.ros.messages import message_class  # noqa: E402
+from graph_helpers import domain as graph_domain, env as graph_env  # noqa: E402
 
 STEPS = 12
 DATA_TOPICS_EXCLUDED = {"/aero/motion", "/aero/loads", "/diagnostics", "/rosout", "/parameter_events"}
-
-
-def _domain():
-    return 20 + (os.getpid() * 17 + int(time.time() * 1000)) % 200
-
-
-def _msg_class(type_name):
-    import importlib
-
-    pkg, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def _by_topic(bag):
@@ -44,9 +35,8 @@ def _by_topic(bag):
 
 
 def test_recorded_launch_equals_offline_bag(tmp_path):
-    domain = _domain()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_PYTHON_CHECK_FIELDS="1", OPENBLAS_NUM_THREADS="1")
+    domain = graph_domain()
+    env = graph_env(domain)
     duration = STEPS * 0.01
     launched = tmp_path / "launched"
     cli = [sys.executable, "-m", "strainbeam_ros.cli"]
@@ -88,7 +78,7 @@ def test_recorded_launch_equals_offline_bag(tmp_path):
     for topic in a:
         assert len(a[topic]) == STEPS + 1, topic  # the initial state and every step
         assert [x[:2] for x in a[topic]] == [x[:2] for x in b[topic]], topic  # log times and types
-        cls = _msg_class(a[topic][0][1])
+        cls = message_class(a[topic][0][1])
         for (_, _, rec), (_, _, off) in zip(a[topic], b[topic]):
             assert rec[:2] == off[:2]  # the same CDR encapsulation (little-endian XCDR1)
             assert deserialize_message(rec, cls) == deserialize_message(off, cls), topic

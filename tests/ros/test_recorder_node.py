@@ -17,7 +17,7 @@ from geometry_msgs.msg import PoseArray  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from strainbeam_ros.io import bag  # noqa: E402
-from strainbeam_ros.ros.recorder_node import message_class  # noqa: E402
+from strainbeam_ros.ros.messages import message_class  # noqa: E402
 
 STEPS = 20
 STEP_NS = 1_000_000

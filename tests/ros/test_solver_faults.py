@@ -1,8 +1,6 @@
 """A solver that diverges mid-run (an absurd commanded load) reports it on /diagnostics (level 2)
 and the log, stops stepping with every output at the last good step, and exits with code 3."""
 import os
-import subprocess
-import sys
 import time
 
 import pytest
@@ -15,20 +13,13 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from strainbeam_msgs.msg import BeamState, ExternalLoad, ExternalLoadArray  # noqa: E402
 from strainbeam_msgs.srv import StepN  # noqa: E402
 
-
-def _domain():
-    return 20 + (os.getpid() * 23 + int(time.time() * 1000)) % 200
+from graph_helpers import domain as graph_domain, spawn  # noqa: E402
 
 
 def test_divergence_is_reported_and_outputs_stay_at_the_last_good_step():
-    domain = _domain()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_PYTHON_CHECK_FIELDS="1", OPENBLAS_NUM_THREADS="1")
-    args = [sys.executable, "-m", "strainbeam_ros.ros.solver_node", "--ros-args"]
-    for prm in ("case:=cantilever_1m", "overrides:=['transient.max_iterations=8']", "pace:=lockstep",
-                "duration:=0.05", "wait_for_subscribers:=1"):
-        args += ["-p", prm]
-    proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    domain = graph_domain()
+    proc = spawn(domain, "solver_node", "case:=cantilever_1m", "overrides:=['transient.max_iterations=8']",
+                 "pace:=lockstep", "duration:=0.05", "wait_for_subscribers:=1")
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)

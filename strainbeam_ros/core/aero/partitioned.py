@@ -246,6 +246,13 @@ def step_inputs(inputs: dict | None, step: int, dt: float) -> dict:
     return out
 
 
+def in_process(system: BeamSystem, params: AlphaParams) -> tuple[PartitionedSystem, InflowServer]:
+    """The partitioned system with its aero side in this process: what an aero node computes, without
+    a graph (offline runs reproduce a node-mode launch with it)."""
+    server = InflowServer(system.aero, params)
+    return partition(system, server), server
+
+
 def partition(system: BeamSystem, provider: Callable[[LoadRequest], StripLoads]) -> PartitionedSystem:
     """The same system with its aerodynamics answered by `provider` (e.g. an aero node)."""
     if system.aero is None:

@@ -56,6 +56,11 @@ class AlphaParams:
     tangent_max_age: int = 20  # steps a factored iteration matrix may be reused
     tangent_refresh_iterations: int = 4  # refresh after a step that needed more sub-iterations
 
+    @classmethod
+    def of(cls, transient) -> "AlphaParams":
+        """The parameters a case's transient settings (model.TransientSettings) ask for."""
+        return cls(transient.rho_inf, transient.max_iterations, transient.tolerance)
+
     @property
     def coefficients(self):
         r = self.rho_inf

@@ -14,7 +14,7 @@ def pair():
     case = load_case(resolve_case_path("hale_wing_aero"))
     emb, _, _ = solvers.build_system(case)
     tr = case.transient
-    server = pt.InflowServer(emb.aero, ga.AlphaParams(tr.rho_inf, tr.max_iterations, tr.tolerance))
+    server = pt.InflowServer(emb.aero, ga.AlphaParams.of(tr))
     calls = []
 
     def provider(req):
