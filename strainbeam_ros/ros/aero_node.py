@@ -17,7 +17,7 @@ from dataclasses import replace
 import rclpy
 import rclpy.executors
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from strainbeam_msgs.msg import AeroState, StripLoads, StripMotion
 
@@ -36,6 +36,8 @@ PARAMETERS = {
 
 # the protocol is lock-step: nothing may be dropped, and a reply is matched by sequence
 COUPLING_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class AeroNode(Node):
@@ -53,7 +55,10 @@ class AeroNode(Node):
         self.members = [asm.structure.members[m].name for m in self.case.aero.members]
         self.body = p["frame_prefix"] + frames.BODY_FRAME
         self.pub_loads = self.create_publisher(StripLoads, "aero/loads", COUPLING_QOS)
-        self.pub_state = self.create_publisher(AeroState, "aero/state", 10)
+        # transient-local: the solver sees a recorder's subscription before this node has matched it
+        # (discovery is pairwise), so the last 100 states (1 s at 10 ms steps) are kept for transient-local
+        # subscribers that match late (the recorder adopts the offered durability)
+        self.pub_state = self.create_publisher(AeroState, "aero/state", STATE_QOS)
         # raw subscription + our own deserialize: measured lower latency than rclpy's typed take
         self.create_subscription(StripMotion, "aero/motion", self._on_raw_motion, COUPLING_QOS,
                                  raw=True)

@@ -9,7 +9,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 from geometry_msgs.msg import PoseArray  # noqa: E402
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from strainbeam_msgs.msg import AeroState  # noqa: E402
 
 from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
@@ -30,7 +30,10 @@ def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
         node.create_subscription(PoseArray, "beam/poses", lambda m: tips.__setitem__(
             m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
             (m.poses[-1].position.x, m.poses[-1].position.y, m.poses[-1].position.z)), qos)
-        node.create_subscription(AeroState, "aero/state", aero_states.append, qos)
+        # the aero node keeps its recent states for late-matching transient-local subscribers
+        late_ok = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(AeroState, "aero/state", aero_states.append, late_ok)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         if aero:
