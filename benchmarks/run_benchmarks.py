@@ -49,6 +49,9 @@ sys.path.insert(0, str(ROOT))
 from strainbeam_ros.config import load_case  # noqa: E402
 from strainbeam_ros.core import solvers  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import speed  # noqa: E402  (issue 9: OpenSeesPy peer, start-up, cost growth, HALE wing)
+
 # Paper CPU times (s) on "a PC with dual core at 2.26 GHz and 4 GB memory".
 PAPER = {
     "cantilever_1m": {"table": "Table 3", "cpu_s": {None: 434.0, 1: 323.0, 2: 328.0, 3: 329.0},
@@ -129,8 +132,9 @@ def solver_name(k) -> str:
     return "FEM" if k is None else f"modal {k}"
 
 
-def _timed(case, k, repeats: int, duration: float, about: str | None = None):
-    """Build the system, then time `simulate` `repeats` times; returns the common row fields and the last result."""
+def _timed(case, k, repeats: int, duration: float, about: str | None = None, between=None):
+    """Build the system, then time `simulate` `repeats` times; returns the common row fields and the last result.
+    `between()`, if given, runs after each timed run (the OpenSeesPy peer: runs alternated ours/theirs)."""
     t0 = time.perf_counter()
     system, modes, idx = solvers.build_system(case, modes=k, about=about)
     setup_s = time.perf_counter() - t0
@@ -142,6 +146,8 @@ def _timed(case, k, repeats: int, duration: float, about: str | None = None):
         walls.append(time.perf_counter() - t0)
         if res.error:
             break
+        if between is not None:
+            between()
     wall = statistics.median(walls)
     it = np.asarray(res.iterations[1:], float)  # iterations[0] belongs to the initial state
     simulated = res.steps * dt
@@ -152,11 +158,13 @@ def _timed(case, k, repeats: int, duration: float, about: str | None = None):
         "dt_s": dt,
         "duration_s": simulated,
         "steps": int(res.steps),
+        "elements": int(sum(m.elements for m in case.structure.members)),
         "repeats": len(walls),
         "wall_s": wall,
         "wall_all_s": walls,
         "setup_s": setup_s,
         "steps_per_s": res.steps / wall if wall > 0 else float("inf"),
+        "ms_per_step": 1e3 * wall / res.steps if res.steps else float("nan"),
         "real_time_factor": simulated / wall if wall > 0 else float("inf"),
         "iterations_mean": float(it.mean()) if it.size else float("nan"),
         "iterations_median": float(np.median(it)) if it.size else float("nan"),
@@ -170,10 +178,10 @@ def _timed(case, k, repeats: int, duration: float, about: str | None = None):
     return row, system, res
 
 
-def bench_one(case, k, repeats: int, duration: float) -> dict:
+def bench_one(case, k, repeats: int, duration: float, between=None) -> dict:
     """Time `simulate` for one solver; the paper ratio is taken at the case's full duration
     (under --quick the wall time is scaled linearly from the short run)."""
-    row, system, res = _timed(case, k, repeats, duration)
+    row, system, res = _timed(case, k, repeats, duration, between=between)
     wall, simulated = row["wall_s"], row["duration_s"]
     paper = PAPER[case.name]
     cpu = paper["cpu_s"][k]
@@ -192,6 +200,7 @@ def bench_one(case, k, repeats: int, duration: float) -> dict:
     dz = np.asarray(res.tip_displacement)[:, 2]
     row["tip_dz_max_m"], row["tip_dz_min_m"] = float(dz.max()), float(dz.min())
     row["_tip_dz"] = dz
+    row["_t"] = np.asarray(res.t)
     if system.n_body:
         row["body_vz_absmax_mps"] = float(np.abs(np.asarray(res.body_velocity)[:, 2]).max())
     return row
@@ -244,7 +253,8 @@ def fmt_lco(rows) -> str:
         ("DOF (el+aero)", 14, lambda r: f"{r['dof_elastic'] + r['dof_aero']} ({r['dof_elastic']}+{r['dof_aero']})"),
         ("paper DOF", 10, lambda r: str(r["paper_dof"])), ("dt [s]", 8, lambda r: f"{r['dt_s']:.3g}"),
         ("T [s]", 7, lambda r: f"{r['duration_s']:.4g}"), ("steps", 7, lambda r: f"{r['steps']:d}"),
-        ("wall [s]", 10, lambda r: f"{r['wall_s']:.2f}"), ("RTF", 8, lambda r: f"{r['real_time_factor']:.3f}"),
+        ("wall [s]", 10, lambda r: f"{r['wall_s']:.2f}"), ("ms/step", 9, lambda r: f"{r['ms_per_step']:.3f}"),
+        ("RTF", 8, lambda r: f"{r['real_time_factor']:.3f}"),
         ("it/step", 9, _iters), ("paper [s]", 10, lambda r: f"{r['paper_cpu_s']:.3g}"),
         ("paper/ours", 11, lambda r: f"{r['paper_over_ours']:.1f}"),
     ], rows)
@@ -316,6 +326,7 @@ def add_peak_differences(rows) -> None:
                                              abs(a.min() - b.min()) / abs(b.min())))
     for r in rows:
         r.pop("_tip_dz", None)
+        r.pop("_t", None)
 
 
 def fmt_accuracy(rows) -> str:
@@ -337,10 +348,28 @@ def fmt_table(rows) -> str:
         ("DOF (el+rig)", 13, lambda r: f"{r['dof']} ({r['dof_elastic']}+{r['dof_rigid']})"),
         ("paper DOF", 10, lambda r: str(r["paper_dof"])), ("dt [ms]", 9, lambda r: f"{1e3 * r['dt_s']:.3g}"),
         ("T [s]", 7, lambda r: f"{r['duration_s']:.3g}"), ("steps", 7, lambda r: f"{r['steps']:d}"),
-        ("wall [s]", 10, lambda r: f"{r['wall_s']:.2f}"), ("steps/s", 9, lambda r: f"{r['steps_per_s']:.1f}"),
+        ("wall [s]", 10, lambda r: f"{r['wall_s']:.2f}"), ("ms/step", 9, lambda r: f"{r['ms_per_step']:.3f}"),
         ("RTF", 8, lambda r: f"{r['real_time_factor']:.3f}"), ("it/step", 9, _iters),
         ("paper [s]", 10, lambda r: f"{r['paper_cpu_s']:.0f}"), ("paper/ours", 11, lambda r: f"{r['paper_over_ours']:.1f}"),
+        ("OpenSees/ours", 14, lambda r: f"{r['opensees_over_ours']:.2f}" if r.get("opensees_over_ours") else "-"),
     ], rows)
+
+
+def fmt_modal_speedup(rows) -> str:
+    """Wall time of the case's FEM run / each modal run of the same case and dt (issue 9: 3 modes >= 3x)."""
+    fem = {r["case"]: r for r in rows if r["solver"] == "FEM"}
+    out = ["modal vs FEM, same case and dt (FEM wall / modal wall; > 1: the modal solution is faster):"]
+    for name in dict.fromkeys(r["case"] for r in rows):
+        ref = fem.get(name)
+        cells = [f"{r['solver']} {ref['wall_s'] / r['wall_s']:.2f}x" for r in rows
+                 if r["case"] == name and r["solver"] != "FEM" and ref and r["wall_s"] > 0]
+        out.append(f"  {name:<15}" + ", ".join(cells))
+    can = [r for r in rows if r["case"] == "cantilever_1m" and r["solver"] == "modal 3"]
+    if can and "cantilever_1m" in fem:
+        x = fem["cantilever_1m"]["wall_s"] / can[0]["wall_s"]
+        out.append(f"  issue 9 target: cantilever_1m modal 3 >= {speed.TARGETS['modal3_vs_fem']:g}x faster than FEM: "
+                   f"{x:.2f}x, {'reached' if x >= speed.TARGETS['modal3_vs_fem'] else 'not reached'}")
+    return "\n".join(out)
 
 
 def fmt_convergence(c) -> str:
@@ -361,47 +390,98 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=None,
                     help="timed runs per solver; the median is reported (default 3; 1 for the --lco group)")
     ap.add_argument("--quick", action="store_true",
-                    help="1 run of 0.2 s per Table 3-4 solver, no dt-convergence study")
+                    help="smoke test, well under a minute: 1 run of 0.2 s per Table 3-4 solver (3 alternated "
+                         "with OpenSeesPy for the cantilever FEM), no dt study, no cold start, short growth and "
+                         "HALE runs")
     ap.add_argument("--json", metavar="OUT", help="also write the results as JSON to OUT")
     ap.add_argument("--lco", action="store_true",
                     help="also time the paper's Table 9: the hale_wing_aero LCO, FEM and 4/7/9/15 modes "
                          "(long: minutes per solver at the default duration)")
     ap.add_argument("--lco-duration", type=float, default=LCO_PAPER["duration_s"], metavar="T",
                     help="simulated time of each LCO run, s (default 100, the paper's)")
+    ap.add_argument("--no-opensees", action="store_true", help="skip the OpenSeesPy peer (and its venv)")
+    ap.add_argument("--refresh-reference", action="store_true",
+                    help="recompute the converged cantilever reference (80 el., dt 0.25 ms) instead of the cached one")
+    ap.add_argument("--hale-duration", type=float, default=None, metavar="T",
+                    help="simulated time of the HALE wing runs (20 and 40 el.), s (default 5; 1 under --quick; "
+                         "100 = the case's full run)")
+    ap.add_argument("--skip", nargs="*", default=[], choices=("startup", "growth", "hale", "dt"),
+                    help="sections to leave out")
     args = ap.parse_args(argv)
     if args.repeats is not None and args.repeats < 1:
         ap.error("--repeats must be >= 1")
     if not args.lco_duration > 0:
         ap.error("--lco-duration must be positive")
+    hale_duration = args.hale_duration if args.hale_duration is not None else (1.0 if args.quick else 5.0)
+    if not hale_duration > 0:
+        ap.error("--hale-duration must be positive")
     repeats = 1 if args.quick else (3 if args.repeats is None else args.repeats)
     lco_repeats = 1 if (args.quick or args.repeats is None) else args.repeats
+    peer_repeats = max(3, repeats)  # alternated ours/theirs, median of >= 3 even under --quick
 
     mach = machine()
-    print("strainbeam_ros benchmarks: paper Table 3 (cantilever_1m) and Table 4 (free_beam_6m)"
-          + (f", Table 9 ({LCO_CASE} LCO)" if args.lco else ""))
+    print("strainbeam_ros benchmarks: paper Table 3 (cantilever_1m) and Table 4 (free_beam_6m), the OpenSeesPy peer, "
+          "start-up, cost growth, the HALE wing" + (f", Table 9 ({LCO_CASE} LCO)" if args.lco else ""))
     print("machine: " + ", ".join(f"{k} {v}" for k, v in mach.items()))
-    print(f"mode: {'quick (1 run, 0.2 s simulated, no dt study)' if args.quick else f'full (median of {repeats} runs)'}"
+    print(f"mode: {'quick (1 run, 0.2 s simulated, no dt study, no cold start)' if args.quick else f'full (median of {repeats} runs)'}"
           + (f"; LCO: {lco_repeats} run{'s' if lco_repeats != 1 else ''} of {args.lco_duration:g} s per solver"
              if args.lco else ""))
     print()
     sys.stdout.flush()
 
-    rows = []
+    # the OpenSeesPy peer: its venv (created on demand) and the converged reference
+    peer_py, peer_skip, ref, peer_runs = None, None, None, []
+    if args.no_opensees:
+        peer_skip = "--no-opensees"
+    else:
+        peer_py, peer_skip = speed.opensees_python()
+        peer_skip = peer_skip or None
+    try:
+        ref = speed.reference(refresh=args.refresh_reference, allow_compute=not args.quick)
+    except RuntimeError as e:
+        print(f"note: no converged reference: {e}")
+
+    rows, peer = [], None
     for name in ("cantilever_1m", "free_beam_6m"):
         case = load_case(ROOT / "config" / "cases" / f"{name}.yaml")
         duration = 0.2 if args.quick else case.transient.duration
         for k in SOLVERS:
-            r = bench_one(case, k, repeats, duration)
+            between, n = None, repeats
+            if name == "cantilever_1m" and k is None and peer_py:
+                spec = speed.opensees_spec(case, duration=duration)
+
+                def between(spec=spec):
+                    peer_runs.append(speed.run_opensees(peer_py, spec))
+                    print(f"  {'OpenSeesPy':<14} {'20 el.':<8} wall {peer_runs[-1]['wall_s']:7.2f} s  "
+                          f"(process {peer_runs[-1]['process_s']:.2f} s)", file=sys.stderr, flush=True)
+                n = peer_repeats
+            try:
+                r = bench_one(case, k, n, duration, between=between)
+            except RuntimeError as e:  # an OpenSees run failed: time ours alone
+                peer_skip, peer_runs = f"OpenSeesPy run failed: {e}", []
+                r = bench_one(case, k, repeats, duration)
+            if between is not None and peer_runs:
+                refined = []
+                if not args.quick:  # accuracy context: the peer at 80 elements (one run, not alternated)
+                    refined.append(speed.run_opensees(peer_py, speed.opensees_spec(
+                        case, elements=speed.REFERENCE_ELEMENTS, duration=duration)))
+                peer = speed.peer_summary(r, r["_t"], r["_tip_dz"], peer_runs, ref, refined)
+                r["opensees_over_ours"] = peer["opensees_over_ours"]
             rows.append(r)
             print(f"  {r['case']:<14} {r['solver']:<8} wall {r['wall_s']:7.2f} s  (runs: "
                   f"{', '.join(f'{w:.2f}' for w in r['wall_all_s'])})", file=sys.stderr, flush=True)
+    if peer is None:
+        peer = {"skipped": peer_skip or "not run"}
 
     add_peak_differences(rows)
     print(fmt_table(rows))
     print()
     print("DOF: generalized coordinates nq (strains for FEM, modal amplitudes) + nu (6 body velocities, free beam).")
-    print("wall: median over runs of solvers.simulate only (modes/assembly not included); RTF = simulated s / wall s;")
+    print("wall: median over runs of solvers.simulate only (modes/assembly not included); ms/step = wall / steps; "
+          "RTF = simulated s / wall s;")
     print("it/step: Newton sub-iterations per time step, mean/median over steps (each = one residual evaluation).")
+    print("OpenSees/ours: OpenSeesPy's wall time / ours per simulated second, same problem, mesh and dt, runs alternated "
+          f"(median of {peer_repeats} each); cantilever FEM only, see the peer section below.")
     for c in CAVEATS:
         print("note: " + c)
     if args.quick:
@@ -409,13 +489,39 @@ def main(argv=None) -> int:
     for r in rows:
         if "mode_numbers" in r:
             print(f"modes used, {r['case']} {r['solver']}: #{r['mode_numbers']} at {r['mode_frequencies_hz']} Hz")
+    can = next(r for r in rows if r["case"] == "cantilever_1m" and r["solver"] == "FEM")
+    print(f"issue 9 target: cantilever_1m FEM >= {speed.TARGETS['cantilever_rtf']:g}x real time: RTF "
+          f"{can['real_time_factor']:.3f}, {'reached' if can['real_time_factor'] >= speed.TARGETS['cantilever_rtf'] else 'not reached'}")
+    print()
+    print(fmt_modal_speedup(rows))
     print()
     print("accuracy side-products (paper Fig. 4: modal vs FEM peaks of the vertical tip displacement, "
           "1.4/0.3/0.1 % for 1/2/3 modes; Fig. 10: max mid-point vertical velocity 7.12 m/s):")
     print(fmt_accuracy(rows))
+    print()
+    print(speed.fmt_peer(peer))
+    sys.stdout.flush()
+
+    sections = {}
+    if "startup" not in args.skip:
+        print()
+        sections["startup"] = speed.startup(cold_runs=0 if args.quick else repeats, warm_runs=repeats)
+        print(speed.fmt_startup(sections["startup"]))
+        sys.stdout.flush()
+    if "growth" not in args.skip:
+        print()
+        sections["growth"] = speed.growth(repeats, 0.05 if args.quick else 0.2)
+        print(speed.fmt_growth(sections["growth"]))
+        sys.stdout.flush()
+    if "hale" not in args.skip:
+        print()
+        hale_case = load_case(ROOT / "config" / "cases" / f"{LCO_CASE}.yaml")
+        sections["hale"] = speed.hale(repeats, hale_duration)
+        print(speed.fmt_hale(sections["hale"], hale_case.transient.duration))
+        sys.stdout.flush()
 
     conv = None
-    if not args.quick:
+    if not args.quick and "dt" not in args.skip:
         print()
         sys.stdout.flush()
         conv = dt_convergence(load_case(ROOT / "config" / "cases" / "cantilever_1m.yaml"))
@@ -435,7 +541,7 @@ def main(argv=None) -> int:
               f"(Table 8), from the static aeroelastic state")
         print(fmt_lco(lco_rows))
         print()
-        print("DOF: elastic generalized coordinates nq (80 strains for FEM, modal amplitudes) + aerodynamic "
+        print("DOF: elastic generalized coordinates nq (80 strains for FEM, or the number of modes) + aerodynamic "
               "states (system.n_inflow: strips x inflow states).")
         print("wall: solvers.simulate, including the initial static aeroelastic solution; RTF = simulated s / wall s; "
               "it/step: sub-iterations per step, mean/median.")
@@ -454,7 +560,7 @@ def main(argv=None) -> int:
 
     if args.json:
         out = {"machine": mach, "quick": args.quick, "repeats": repeats, "caveats": CAVEATS,
-               "runs": rows, "dt_convergence": conv}
+               "runs": rows, "opensees_peer": peer, "dt_convergence": conv, **sections}
         if args.lco:
             out["lco"] = {"case": LCO_CASE, "duration_s": args.lco_duration, "repeats": lco_repeats,
                           "caveats": LCO_CAVEATS, "runs": lco_rows}
