@@ -86,7 +86,7 @@ def opensees_python() -> tuple[str | None, str]:
     if base is None:
         return None, "no Python 3.12 found (~/.pyenv/versions/3.12*/bin/python3.12 or python3.12 on PATH); " \
                      "openseespy 3.8.0.0 has wheels for Python >= 3.12 only"
-    log(f"  creating {OPENSEES_VENV.relative_to(ROOT)} with {base} from {OPENSEES_LOCK.relative_to(ROOT)} ...")
+    log(f"  creating {OPENSEES_VENV} with {base} from {OPENSEES_LOCK.name} ...")
     shutil.rmtree(OPENSEES_VENV, ignore_errors=True)
     try:
         subprocess.run([base, "-m", "venv", str(OPENSEES_VENV)], check=True, capture_output=True, text=True)
