@@ -4,7 +4,9 @@ import pytest
 
 from strainbeam_ros.ros import frames
 
-messages = pytest.importorskip("strainbeam_ros.ros.messages")
+from ros_required import require_ros  # noqa: E402
+
+messages = require_ros("strainbeam_ros.ros.messages")
 
 
 def test_paper_axes_map_to_rep103():
@@ -51,6 +53,17 @@ def test_joint_state_commands_are_validated():
     ok = messages.deflections_from_joint_state(JointState(name=["aileron"], position=[0.1], velocity=[0.5]), surfaces)
     assert ok == {"aileron": (0.1, 0.5)}
     for bad in (JointState(name=["rudder"], position=[0.1]), JointState(name=["aileron"], position=[float("nan")]),
-                JointState(name=["aileron"], position=[0.1, 0.2]), JointState(name=["aileron"], position=[0.3])):
+                JointState(name=["aileron"], position=[0.1, 0.2]), JointState(name=["aileron"], position=[0.3]),
+                JointState(name=["aileron"], position=[-0.3]), JointState(name=["aileron"], position=[-0.2000001]),
+                JointState(name=["aileron"], position=[0.2000001])):
         with pytest.raises(messages.CommandError):
             messages.deflections_from_joint_state(bad, surfaces)
+    # both limits themselves are accepted
+    for edge in (-0.2, 0.2):
+        assert messages.deflections_from_joint_state(JointState(name=["aileron"], position=[edge]), surfaces) == {
+            "aileron": (edge, 0.0)}
+    asym = {"flap": (-0.1, 0.3)}  # an asymmetric range: each limit is its own
+    assert messages.deflections_from_joint_state(JointState(name=["flap"], position=[0.25]), asym) == {"flap": (0.25, 0.0)}
+    for bad in (-0.15, 0.35):
+        with pytest.raises(messages.CommandError):
+            messages.deflections_from_joint_state(JointState(name=["flap"], position=[bad]), asym)

@@ -34,6 +34,10 @@ def test_deflection_input_overrides_the_case_and_is_clipped_to_the_limits():
     l1 = lift({"deflections": {"ail": (0.05, 0.0)}})
     assert l1 > 0
     assert lift({"deflections": {"ail": (0.5, 0.0)}}) == pytest.approx(2 * l1, rel=1e-9)  # clipped at 0.1
+    # and at the lower limit: lift is linear in delta, so -0.1 gives -2 l1 whatever is asked below it
+    assert lift({"deflections": {"ail": (-0.05, 0.0)}}) == pytest.approx(-l1, rel=1e-9)
+    assert lift({"deflections": {"ail": (-0.5, 0.0)}}) == pytest.approx(-2 * l1, rel=1e-9)  # clipped at -0.1
+    assert lift({"deflections": {"ail": (-0.1, 0.0)}}) == pytest.approx(-2 * l1, rel=1e-9)
     # a deflection rate adds the flap's noncirculatory and quasi-steady rate terms
     assert lift({"deflections": {"ail": (0.05, 1.0)}}) != pytest.approx(l1, rel=1e-6)
 
