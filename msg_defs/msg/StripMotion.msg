@@ -1,6 +1,7 @@
 # Coupling protocol, solver -> aero node: the aerodynamic strips' motion at one
-# Newton sub-iterate of a solver step (docs/coupling.md). Answered by one
-# StripLoads with the same sequence number.
+# Newton sub-iterate of a solver step (docs/ros_service.md, the coupling
+# scheme). Answered by one StripLoads with the same sequence number (COMMIT:
+# only when `predict` is set).
 #
 # Conventions: SI units (m, rad, s); vectors and frames in the body frame
 # "<prefix>body" with REP-103 axes (x forward, y left, z up), per strip in
@@ -13,13 +14,22 @@ uint8 KIND_STATIC=0
 uint8 KIND_INITIAL=1
 uint8 KIND_STEP=2
 uint8 KIND_COMMIT=3
+uint8 KIND_LINEARIZE=4
 # STATIC: steady loads (inflow zero, no state change). INITIAL: the state at
 # `step` (resets the inflow to zero). STEP: a trial of step `step` from the
 # state at step - 1 (the first trial of a step commits the previous step's
-# last). COMMIT: the last trial of `step` is the accepted one (sent after every
-# step; not answered; the strip arrays are empty); the aero node then publishes
-# aero/state for that step.
+# last). LINEARIZE: a trial like STEP, answered with the loads and their
+# derivatives with respect to this motion (StripLoads.jacobian). COMMIT: step
+# `step` is accepted (sent after every step); with the strip arrays filled it
+# carries the accepted motion and the aero node advances the inflow exactly
+# there, with them empty the last answered trial is final; the aero node then
+# publishes aero/state for that step.
 uint8 kind
+
+# COMMIT with motion only: answer it with the linearization for step + 1 about
+# a motion extrapolated from the last accepted ones (empty jacobian until three
+# consecutive steps are known).
+bool predict
 
 # Request number, echoed by the reply.
 uint64 sequence

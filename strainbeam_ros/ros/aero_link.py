@@ -1,8 +1,11 @@
 """The solver's side of the coupling protocol: a load provider that asks the aero node.
 
-A callable for core.aero.partitioned.PartitionedSystem: publishes the strip motion of one
-sub-iterate on aero/motion and waits for the StripLoads with the same sequence number on
-aero/loads.  It spins its own node and executor, so no other callback of the solver node
+A callable for core.aero.partitioned.PartitionedSystem (behind its LinearizedLoads in the
+linearized schemes): publishes a request on aero/motion and waits for the StripLoads with the
+same sequence number on aero/loads.  A COMMIT is not answered, unless it asks for the next
+step's predicted linearization: then it returns a partitioned.Pending at once, and the
+reply is collected (waited for, if it is not in yet) at the next step's first trial, so the
+aero node computes it while the solver publishes.  It spins its own node and executor, so no other callback of the solver node
 runs in the middle of a step.  No reply within `timeout` wall seconds is a CouplingError
 (the solver node reports it and stops stepping), never a hang.
 """
@@ -14,7 +17,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 
-from ..core.aero.partitioned import COMMIT, CouplingError
+from ..core.aero.partitioned import COMMIT, CouplingError, Pending
 from . import messages
 from .aero_node import COUPLING_QOS
 
@@ -36,8 +39,8 @@ class AeroLink:
         self.sequence = 0
         self.replies: dict = {}
         self.connected = False
-        self.exchanges = 0
-        self.wait_s = 0.0  # wall time spent waiting for replies (publish to answer)
+        self.exchanges = 0  # answered requests
+        self.wait_s = 0.0  # wall time the solver was blocked waiting for replies
 
     def _on_loads(self, data: bytes):
         msg = deserialize_message(data, self._loads_type)
@@ -59,10 +62,15 @@ class AeroLink:
             self._connect()
         self.sequence += 1
         seq = self.sequence
-        t0 = time.monotonic()
         self.pub.publish(messages.strip_motion(req, seq, self.frame_id))
-        if req.kind == COMMIT:  # one way: nothing to wait for
-            return None
+        if req.kind == COMMIT:
+            if not req.predict:  # one way: nothing to wait for
+                return None
+            return Pending(lambda: self._wait(seq, req))
+        return self._wait(seq, req)
+
+    def _wait(self, seq, req):
+        t0 = time.monotonic()
         deadline = t0 + self.timeout
         while seq not in self.replies:
             left = deadline - time.monotonic()

@@ -87,15 +87,15 @@ class AeroNode(Node):
             loads = self.server(req)
         except pt.CouplingError as e:
             self.get_logger().error(f"cannot answer step {req.step}: {e}")
-            if req.kind != pt.COMMIT:
+            if req.kind != pt.COMMIT or req.predict:
                 self.pub_loads.publish(messages.strip_loads(req.t, msg.sequence, req.step, None, str(e), self.body))
             return
+        if loads is not None:  # a COMMIT is answered only with a predicted linearization
+            self.pub_loads.publish(messages.strip_loads(req.t, msg.sequence, req.step, loads, "", self.body))
+            self.answered += 1
         if req.kind == pt.COMMIT:
-            # the accepted trial's evaluation is the last one answered
+            # the committed state's evaluation (at the accepted motion, or the last trial answered)
             self._publish_state(self.server.committed, self.server.last_evaluation)
-            return
-        self.pub_loads.publish(messages.strip_loads(req.t, msg.sequence, req.step, loads, "", self.body))
-        self.answered += 1
 
     def _publish_state(self, st, aev):
         if st is None or aev is None or st.step == self._published_step:

@@ -171,6 +171,52 @@ def _vec3(field) -> np.ndarray:
     return np.frombuffer(field, dtype=float).reshape(-1, 3)
 
 
+def _packed_maps():
+    """Signed permutations (index, sign) taking a packed strip motion row (24, core.aero.partitioned order)
+    and a (force, moment) row (6) from the paper's body axes to REP-103 axes: out[j] = sign[j] * in[index[j]]
+    (exact: components are only permuted and negated)."""
+    def motion_to_ros(a):  # (n, 24) paper -> ros
+        R = frames.rotation_to_ros(a[:, :9].reshape(-1, 3, 3)).reshape(-1, 9)
+        return np.concatenate([R, frames.vector_to_ros(a[:, 9:].reshape(-1, 3)).reshape(a.shape[0], -1)], axis=1)
+
+    def signed(M):
+        idx = np.argmax(np.abs(M), axis=1)
+        return idx, M[np.arange(M.shape[0]), idx]
+
+    mot = signed(motion_to_ros(np.eye(24)).T)
+    load = signed(frames.vector_to_ros(np.eye(6).reshape(-1, 3)).reshape(6, 6).T)
+    return mot, load
+
+
+_MOTION_MAP, _LOAD_MAP = _packed_maps()
+
+
+def motion_rows_to_ros(a: np.ndarray) -> np.ndarray:
+    """(n, 24) packed strip motions, paper body axes -> REP-103 axes."""
+    i, sg = _MOTION_MAP
+    return np.asarray(a, float)[:, i] * sg
+
+
+def motion_rows_from_ros(a: np.ndarray) -> np.ndarray:
+    i, sg = _MOTION_MAP
+    out = np.empty_like(np.asarray(a, float))
+    out[:, i] = a * sg
+    return out
+
+
+def jacobian_to_ros(J: np.ndarray) -> np.ndarray:
+    """(n, 6, 24) d(force, moment)/d(motion), paper body axes -> REP-103 axes (J_ros = L J M^T)."""
+    (mi, ms), (li, ls) = _MOTION_MAP, _LOAD_MAP
+    return J[:, li][:, :, mi] * ls[None, :, None] * ms[None, None, :]
+
+
+def jacobian_from_ros(J: np.ndarray) -> np.ndarray:
+    (mi, ms), (li, ls) = _MOTION_MAP, _LOAD_MAP
+    out = np.empty_like(J)
+    out[np.ix_(np.arange(J.shape[0]), li, mi)] = J * ls[None, :, None] * ms[None, None, :]
+    return out
+
+
 def strip_motion(req, sequence: int, frame_id: str):
     """core LoadRequest -> strainbeam_msgs/StripMotion (REP-103 axes of the body frame)."""
     from strainbeam_msgs.msg import StripMotion
@@ -178,8 +224,8 @@ def strip_motion(req, sequence: int, frame_id: str):
     m = req.motion
     defl = req.deflections or {}
     msg = StripMotion(header=header(req.t, frame_id), kind=int(req.kind), sequence=int(sequence),
-                      step=int(req.step), time=float(req.t), dt=float(req.dt))
-    if m is None:  # COMMIT carries no motion
+                      step=int(req.step), time=float(req.t), dt=float(req.dt), predict=bool(req.predict))
+    if m is None:  # a COMMIT of the last trial carries no motion
         return msg
     msg.rotation = _f64(frames.rotation_to_ros(m.R).reshape(-1))
     msg.position = _f64(frames.vector_to_ros(m.p))
@@ -199,8 +245,8 @@ def load_request(msg):
     from ..core.aero.partitioned import COMMIT, LoadRequest
     from ..core.aero.strips import StripMotion
 
-    if msg.kind == COMMIT:
-        return LoadRequest(COMMIT, int(msg.step), float(msg.time), 0.0, None, np.eye(3))
+    if msg.kind == COMMIT and not len(msg.rotation):
+        return LoadRequest(COMMIT, int(msg.step), float(msg.time), float(msg.dt), None, np.eye(3))
     R = frames.rotation_from_ros(np.frombuffer(msg.rotation, dtype=float).reshape(-1, 3, 3))
     motion = StripMotion(R=R, p=frames.vector_from_ros(_vec3(msg.position)),
                          v=frames.vector_from_ros(_vec3(msg.velocity)),
@@ -209,25 +255,42 @@ def load_request(msg):
                          omega_dot=frames.vector_from_ros(_vec3(msg.angular_acceleration)))
     defl = {n: (float(d), float(r)) for n, d, r in zip(msg.surface_names, msg.deflections, msg.deflection_rates)}
     C_BG = frames.rotation_from_ros(np.asarray(msg.body_attitude, float).reshape(3, 3))
-    return LoadRequest(int(msg.kind), int(msg.step), float(msg.time), float(msg.dt), motion, C_BG, defl or None)
+    return LoadRequest(int(msg.kind), int(msg.step), float(msg.time), float(msg.dt), motion, C_BG, defl or None,
+                       predict=bool(msg.predict))
 
 
 def strip_loads(t: float, sequence: int, step: int, loads=None, error: str = "", frame_id: str = ""):
-    """core StripLoads (or an error) -> strainbeam_msgs/StripLoads."""
+    """core StripLoads (or an error) -> strainbeam_msgs/StripLoads.  A linearized answer's step and time
+    (a predicted one is for the next step) come from `loads`."""
     from strainbeam_msgs.msg import StripLoads
 
-    msg = StripLoads(header=header(t, frame_id), sequence=int(sequence), step=int(step), ok=loads is not None,
-                     error=error)
+    lin = loads is not None and loads.jacobian is not None
+    if lin:
+        step, t = loads.step, loads.t
+    msg = StripLoads(header=header(t, frame_id), sequence=int(sequence), step=int(step), time=float(t),
+                     ok=loads is not None, error=error,
+                     linearization_error=math.nan if loads is None else float(loads.linearization_error))
     if loads is not None:
         msg.force = _f64(frames.vector_to_ros(loads.force))
         msg.moment = _f64(frames.vector_to_ros(loads.moment))
+    if lin:
+        msg.jacobian = _f64(jacobian_to_ros(loads.jacobian))
+        msg.linearization_point = _f64(motion_rows_to_ros(loads.point))
     return msg
 
 
 def loads_from_msg(msg):
-    from ..core.aero.partitioned import StripLoads
+    """strainbeam_msgs/StripLoads -> core StripLoads (exact inverse of strip_loads)."""
+    from ..core.aero.partitioned import LOAD_WIDTH, MOTION_WIDTH, StripLoads
 
-    return StripLoads(force=frames.vector_from_ros(_vec3(msg.force)), moment=frames.vector_from_ros(_vec3(msg.moment)))
+    force = frames.vector_from_ros(_vec3(msg.force))
+    moment = frames.vector_from_ros(_vec3(msg.moment))
+    if not len(msg.jacobian):
+        return StripLoads(force=force, moment=moment, linearization_error=float(msg.linearization_error))
+    J = np.frombuffer(msg.jacobian, dtype=float).reshape(-1, LOAD_WIDTH, MOTION_WIDTH)
+    point = np.frombuffer(msg.linearization_point, dtype=float).reshape(-1, MOTION_WIDTH)
+    return StripLoads(force, moment, jacobian_from_ros(J), motion_rows_from_ros(point), int(msg.step),
+                      float(msg.time), float(msg.linearization_error))
 
 
 def aero_state(t: float, member: str, strip_s, inflow, states_per_strip: int, aev, speed: float):

@@ -40,6 +40,7 @@ from ..core.aero import partitioned
 from ..core.integrators import generalized_alpha as ga
 from . import frames, messages, outputs
 from .aero_link import AeroLink
+from .pacing import Pacer
 
 # every parameter with its default, in one place
 PARAMETERS = {
@@ -55,6 +56,7 @@ PARAMETERS = {
     "wait_for_subscribers": 0,  # hold the first publish until this many subscribers see beam/poses
     "wait_for_all_topics": False,  # hold it until every output topic has a subscriber (a recorder)
     "aero_mode": "node",  # node: inflow owned by the aero node (partitioned); embedded: monolithic in-process
+    "aero_coupling": "predicted",  # predicted | linearized | exact (core/aero/partitioned.py)
     "aero_timeout": 5.0,  # s of wall time for one aero reply
     "aero_startup_timeout": 30.0,  # s of wall time to wait for the aero node to appear
     "lockstep_trigger": "service",  # lockstep advances on ~/step(_n) (service) or on controller commands (command)
@@ -83,7 +85,10 @@ class SolverNode(Node):
         if self.case.aero is not None and p["aero_mode"] == "node":
             self.link = AeroLink(self.context, self.get_namespace(), p["frame_prefix"] + frames.BODY_FRAME,
                                  p["aero_timeout"], p["aero_startup_timeout"])
-            self.system = partitioned.partition(self.system, self.link)
+            if p["aero_coupling"] not in partitioned.SCHEMES:
+                raise ConfigError(f"parameter aero_coupling: must be one of {', '.join(partitioned.SCHEMES)}, "
+                                  f"got {p['aero_coupling']!r}")
+            self.system = partitioned.partition(self.system, self.link, p["aero_coupling"])
         tr = self.case.transient
         self.dt = tr.dt
         self.alpha = ga.AlphaParams.of(tr)
@@ -128,6 +133,7 @@ class SolverNode(Node):
         self.pending = 0
         self.failed: str | None = None
         self.started = False
+        self.pacer: Pacer | None = None  # realtime pacing (run() makes it at the first step)
         self.reset()
 
     def _srv(self, action, text):
@@ -282,8 +288,17 @@ class SolverNode(Node):
             "aero_mode": "none" if self.case.aero is None else self.params["aero_mode"],
             "aero_exchanges": 0 if self.link is None else self.link.exchanges,
             "aero_wait_s": "0" if self.link is None else f"{self.link.wait_s:.4f}",
-            "wall_step_s": f"{self.wall_step_s:.4f}", "wall_publish_s": f"{self.wall_publish_s:.4f}"},
+            "wall_step_s": f"{self.wall_step_s:.4f}", "wall_publish_s": f"{self.wall_publish_s:.4f}",
+            **self._coupling_figures(), **(self.pacer.summary() if self.pacer is not None else {})},
             level, message))
+
+    def _coupling_figures(self) -> dict:
+        c = partitioned.coupling_of(self.system)
+        if c is None:
+            return {}
+        return {"aero_coupling": self.params["aero_coupling"], "aero_linearizations": c.linearizations,
+                "aero_predicted_steps": c.predicted, "aero_linearization_error": f"{c.linearization_error:.3e}",
+                "aero_linearization_error_max": f"{c.linearization_error_max:.3e}"}
 
 
 def _stations(case) -> dict:
@@ -325,15 +340,34 @@ def run(node: SolverNode):
                 node.count_publishers(topic) > 0 and node.gauge_subscribers() > 0):
             rclpy.spin_once(node, timeout_sec=0.05)
     node.publish_initial()
-    wall0, sim0 = time.monotonic(), node.state.t
-    node.wall_start = wall0  # the real-time factor counts from the first step, not from start-up
+    node.wall_start = time.monotonic()  # the real-time factor counts from the first step, not from start-up
+    if p["pace"] == "realtime":
+        node.pacer = Pacer(p["rate"], node.dt, node.state.t)
+    pacer = node.pacer
+
+    def spin(timeout):
+        rclpy.spin_once(node, timeout_sec=timeout)
+
     while rclpy.ok() and not node.finished:
         pace = p["pace"]
+        idle = node.paused or (pace == "lockstep" and node.pending == 0 and p["lockstep_trigger"] == "service")
+        if pace == "realtime" and not idle:
+            if node.rate_changed:  # re-anchor the pacing at the new rate (or after a pause)
+                pacer.anchor(p["rate"], node.state.t)
+                node.rate_changed = False
+            t_next = node.state.t + node.dt
+            if not pacer.wait_for(t_next, spin):
+                continue  # callbacks served; not due yet
+            pacer.released_at(t_next)
+            node.advance()
+            pacer.finished(t_next)
+            spin(0.0)
+            continue
         # spin_once returns as soon as a callback is ready: a long timeout costs no latency where only
         # callbacks make progress (lock-step, paused), and saves a busy loop
-        idle = node.paused or (pace == "lockstep" and node.pending == 0 and p["lockstep_trigger"] == "service")
-        rclpy.spin_once(node, timeout_sec=0.05 if idle else (0.0 if pace == "fast" else 0.001))
+        spin(0.05 if idle else 0.0)
         if node.paused:
+            node.rate_changed = True  # realtime: re-anchor when resumed, do not catch up
             continue
         if pace == "lockstep":
             if p["lockstep_trigger"] == "command":
@@ -343,12 +377,6 @@ def run(node: SolverNode):
                 node.pending -= 1
                 node.advance()
             continue
-        if pace == "realtime":
-            if node.rate_changed:  # re-anchor the pacing at the new rate
-                wall0, sim0, node.rate_changed = time.monotonic(), node.state.t, False
-            due = sim0 + (time.monotonic() - wall0) * p["rate"]
-            if node.state.t + node.dt > due:
-                continue
         node.advance()
     if node.failed is None:
         node._diagnose(message="finished")

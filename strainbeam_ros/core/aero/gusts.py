@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.signal import lfilter, ss2tf
 
 
 @dataclass(frozen=True)
@@ -143,6 +142,8 @@ class DrydenTurbulence:
         # order and the filter state is carried between chunks, so sample k never
         # depends on how many samples were requested before.
         if self._cache is None:
+            from scipy.signal import ss2tf  # only turbulent runs pay for scipy.signal (about 0.5 s to import)
+
             self._rng = np.random.Generator(np.random.PCG64(self.seed))
             x0 = self._rng.standard_normal(2) @ self._LP.T
             # the recursion runs as two IIR filters (one per state input) for
@@ -159,6 +160,8 @@ class DrydenTurbulence:
         self._filter(q)
 
     def _filter(self, u):
+        from scipy.signal import lfilter
+
         y = np.zeros(u.shape[0])
         for i, (num, den) in enumerate(self._tf):
             yi, self._zi[i] = lfilter(num[0], den, u[:, i], zi=self._zi[i])

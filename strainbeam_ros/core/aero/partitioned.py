@@ -19,20 +19,66 @@ exchanges per step that of the monolithic sub-iterations.  After every accepted 
 solver sends COMMIT (not answered): the last answered trial is final — the iterate the
 solver accepts is the last one it evaluated (integrators.generalized_alpha).  The first
 trial of step n+2 commits step n+1 as well, so a lost COMMIT costs nothing but the report.
+
+That costs a round trip per sub-iterate (scheme "exact").  The default scheme ("predicted")
+needs one answer per step: the aero side answers with the loads AND their derivatives with
+respect to the strip motion (d(force, moment)/d(motion) per strip, the exact inflow solve of
+the step included, by forward differences over one batched evaluation), and the solver runs its
+sub-iterations on those loads linearized about that motion (its kinematics stay nonlinear).
+The COMMIT carries the accepted motion: the aero side advances lambda exactly there, reports
+how far the linearized loads were from the exact ones at it (`linearization_error`, relative),
+and answers the COMMIT with the linearization for the next step about a motion it
+extrapolates (quadratically) from the last three accepted ones, computed while the solver
+publishes its outputs.  The solver uses it if the step's inputs are those of the commit and
+the motion stays within `drift_tolerance` of it (first-order relative change of the loads
+through the non-acceleration components; the loads are affine in the accelerations), and asks
+for a linearization at its own iterate otherwise (LINEARIZE).  Scheme "linearized": the
+same without the predicted answer (a LINEARIZE at the first trial of every step).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from .. import structure as stc
 from ..integrators.generalized_alpha import AlphaParams
 from ..system import BeamSystem, Evaluation, Pose
-from .strips import AeroModel, StripMotion, tangent_blocks
 
-STATIC, INITIAL, STEP, COMMIT = 0, 1, 2, 3
+if TYPE_CHECKING:  # the strip model imports what aerodynamic cases need: only they pay for it
+    from .strips import AeroModel, StripMotion
+
+STATIC, INITIAL, STEP, COMMIT, LINEARIZE = 0, 1, 2, 3, 4
+SCHEMES = ("predicted", "linearized", "exact")
+
+# a strip's motion packed in one row: rotation (9, row-major), position, velocity, acceleration,
+# angular velocity, angular acceleration (3 each) -- the order of strainbeam_msgs/StripMotion
+MOTION_FIELDS = (("R", 9), ("p", 3), ("v", 3), ("acc", 3), ("omega", 3), ("omega_dot", 3))
+MOTION_WIDTH = 24
+LOAD_WIDTH = 6  # force, moment
+# the loads are affine in the accelerations: only the other components bound the linearization error
+NONLINEAR_COLUMNS = np.r_[0:15, 18:21]
+FD_STEP = 1e-7  # forward-difference step, relative to max(|component|, 1)
+
+
+def pack_motion(m) -> np.ndarray:
+    """StripMotion -> (n, 24)."""
+    n = m.R.shape[0]
+    return np.concatenate([np.reshape(getattr(m, f), (n, w)) for f, w in MOTION_FIELDS], axis=1)
+
+
+def unpack_motion(a: np.ndarray):
+    """(n, 24) -> StripMotion (the inverse of pack_motion)."""
+    from .strips import StripMotion
+
+    a = np.asarray(a, float)
+    out, c = {}, 0
+    for f, w in MOTION_FIELDS:
+        out[f] = a[:, c:c + w].reshape(-1, 3, 3) if w == 9 else a[:, c:c + w]
+        c += w
+    return StripMotion(**out)
 
 
 @dataclass(frozen=True)
@@ -47,13 +93,27 @@ class LoadRequest:
     C_BG: np.ndarray  # (3, 3) attitude of the body frame
     deflections: dict | None = None  # {surface: (delta, delta_dot)}
     wind: np.ndarray | None = None  # uniform wind in G, m/s (cases with aero.wind_input)
+    predict: bool = False  # COMMIT with motion: answer with the linearization of step + 1
 
 
 @dataclass(frozen=True)
 class StripLoads:
-    """What the aero side answers: per-span loads per strip, resolved in B."""
+    """What the aero side answers: per-span loads per strip, resolved in B.  A LINEARIZE answer (and
+    a predicted one, answering a COMMIT) also carries d(force, moment)/d(motion) about `point`."""
     force: np.ndarray  # (n, 3) N/m
     moment: np.ndarray  # (n, 3) N m/m
+    jacobian: np.ndarray | None = None  # (n, 6, 24): rows force, moment; columns as pack_motion
+    point: np.ndarray | None = None  # (n, 24) the motion the loads and the jacobian are evaluated at
+    step: int = -1  # the step the linearization is for
+    t: float = math.nan  # its time
+    linearization_error: float = math.nan  # of the last committed step (relative), NaN when unknown
+
+
+class Pending:
+    """An answer on its way (a predicted linearization): `wait()` returns it."""
+
+    def __init__(self, wait: Callable[[], StripLoads | None]):
+        self.wait = wait
 
 
 @dataclass(frozen=True)
@@ -103,18 +163,25 @@ def inflow_trial(model: AeroModel, base: InflowState, req: LoadRequest, params: 
 
 class InflowServer:
     """The aero side's protocol: answers requests, keeps the committed state and the latest trial.
-    Pure apart from those two states (the aero node wraps it; tests call it in-process)."""
+    Pure apart from those states and the last accepted motions (the aero node wraps it; tests and
+    offline runs call it in-process)."""
 
     def __init__(self, model: AeroModel, params: AlphaParams):
         self.model = model
         self.params = params
         self.committed: InflowState | None = None
         self.trial: InflowState | None = None
-        self.last_evaluation = None  # AeroEvaluation of the last answer, for aero/state
+        self.last_evaluation = None  # AeroEvaluation of the committed (or last answered) state, for aero/state
+        self.linearization_error = math.nan  # of the last committed step, relative
+        self._lin = None  # (step, point, loads, jacobian) of the last linearization answered
+        self._history: list = []  # (step, t, packed motion) of the last accepted motions
+        self._batch = None
 
     def __call__(self, req: LoadRequest) -> StripLoads | None:
         m = self.model
         if req.kind == COMMIT:
+            if req.motion is not None:
+                return self._commit_motion(req)
             if self.trial is not None and self.trial.step == req.step:
                 self.committed, self.trial = self.trial, None
                 return None
@@ -126,21 +193,178 @@ class InflowServer:
         elif req.kind == INITIAL:
             self.committed, ev = inflow_initial(m, req)
             self.trial = None
-        elif req.kind == STEP:
-            if self.trial is not None and self.trial.step == req.step - 1:
-                self.committed, self.trial = self.trial, None
-            if self.committed is None or self.committed.step != req.step - 1:
-                have = "none" if self.committed is None else f"step {self.committed.step}"
-                raise CouplingError(f"no inflow state at step {req.step - 1} to advance from (have {have})")
+            self._history = [(req.step, req.t, pack_motion(req.motion))]
+            self._lin = None
+        elif req.kind in (STEP, LINEARIZE):
+            self._base(req)
+            if req.kind == LINEARIZE:
+                return self._linearize(req)
             self.trial, ev = inflow_trial(m, self.committed, req, self.params)
         else:
             raise CouplingError(f"unknown request kind {req.kind}")
         self.last_evaluation = ev
         return StripLoads(ev.strip_forces, ev.strip_moments)
 
+    def _base(self, req):
+        """The committed state a trial of `req.step` advances from."""
+        if self.trial is not None and self.trial.step == req.step - 1:
+            self.committed, self.trial = self.trial, None
+        if self.committed is None or self.committed.step != req.step - 1:
+            have = "none" if self.committed is None else f"step {self.committed.step}"
+            raise CouplingError(f"no inflow state at step {req.step - 1} to advance from (have {have})")
+
+    def _commit_motion(self, req):
+        """The solver accepted `req.motion` for step `req.step`: lambda advanced exactly there."""
+        if self.committed is not None and self.committed.step == req.step:
+            return None  # committed already
+        self._base(req)
+        self.trial = None
+        self.committed, ev = inflow_trial(self.model, self.committed, req, self.params)
+        self.last_evaluation = ev
+        point = pack_motion(req.motion)
+        self.linearization_error = math.nan
+        if self._lin is not None and self._lin[0] == req.step:
+            _, p0, L0, J = self._lin
+            exact = np.concatenate([ev.strip_forces, ev.strip_moments], axis=1)
+            lin = L0 + np.einsum("kij,kj->ki", J, point - p0)
+            self.linearization_error = float(np.max(np.abs(exact - lin)) / max(np.max(np.abs(exact)), 1e-300))
+        self._history = [h for h in self._history if h[0] >= req.step - 2] + [(req.step, req.t, point)]
+        if not req.predict:
+            return None
+        steps = [h[0] for h in self._history[-3:]]
+        if steps != [req.step - 2, req.step - 1, req.step] or not req.dt > 0:
+            # not three consecutive accepted motions yet: no prediction (the solver asks at its iterate)
+            return StripLoads(np.zeros((0, 3)), np.zeros((0, 3)), linearization_error=self.linearization_error)
+        m2, m1, m0 = (h[2] for h in self._history[-3:])
+        guess = 3.0 * m0 - 3.0 * m1 + m2  # quadratic extrapolation to the next step
+        nxt = replace(req, kind=LINEARIZE, step=req.step + 1, t=req.t + req.dt, motion=unpack_motion(guess),
+                      predict=False)
+        return self._linearize(nxt)
+
+    def _linearize(self, req) -> StripLoads:
+        """Loads at req.motion (a trial of req.step from the committed state) and their derivatives with
+        respect to the motion, the inflow's exact response included: one batched evaluation of
+        1 + 24 copies of the strips, each column perturbed in one copy (forward differences)."""
+        m = self.model
+        n, K = m.n_strips, 1 + MOTION_WIDTH
+        batch = self._batch_model(K)
+        p0 = pack_motion(req.motion)
+        h = FD_STEP * np.maximum(np.abs(p0), 1.0)  # (n, 24)
+        stack = np.repeat(p0[None], K, axis=0)
+        cols = np.arange(MOTION_WIDTH)
+        stack[1 + cols, :, cols] += h.T
+        b = self.committed
+        base = InflowState(b.step, b.t, np.tile(b.lam, K), np.tile(b.lam_dot, K), np.tile(b.a, K))
+        st, ev = inflow_trial(batch, base, replace(req, motion=unpack_motion(stack.reshape(K * n, -1))),
+                              self.params)
+        L = np.concatenate([ev.strip_forces, ev.strip_moments], axis=1).reshape(K, n, LOAD_WIDTH)
+        J = ((L[1:] - L[0]) / h.T[:, :, None]).transpose(1, 2, 0)  # (n, 6, 24)
+        ns = m.n_states
+        self.trial = InflowState(req.step, req.t, st.lam[:ns], st.lam_dot[:ns], st.a[:ns])
+        self._lin = (req.step, p0, L[0], J)
+        return StripLoads(L[0, :, :3], L[0, :, 3:], J, p0, req.step, req.t, self.linearization_error)
+
+    def _batch_model(self, K: int):
+        """The strip model with its strips repeated K times (the lifting members listed K times)."""
+        if self._batch is None:
+            from .strips import AeroModel
+
+            m = self.model
+            batch = AeroModel(m.asm, replace(m.settings, members=tuple(m.settings.members) * K))
+            if batch.n_strips != K * m.n_strips:
+                raise CouplingError("cannot batch the strip model for its derivatives")
+            self._batch = batch
+        return self._batch
+
     @property
     def latest(self) -> InflowState | None:
         return self.trial if self.trial is not None else self.committed
+
+
+class LinearizedLoads:
+    """The solver's side of the linearized schemes: a load provider (LoadRequest -> StripLoads) in
+    front of the aero side's.  A STEP trial is answered from the step's linearization when there is
+    one it may use (same step and time, the inputs it was made for, motion within drift_tolerance),
+    else the aero side is asked for one at this motion (LINEARIZE); a COMMIT goes out with the
+    motion of the step's last trial (the accepted one) and, in the predicted scheme, asks for the
+    next step's linearization, collected at that step's first trial."""
+
+    def __init__(self, provider: Callable, predict: bool = True, drift_tolerance: float = 1e-3):
+        self.provider = provider
+        self.predict = predict
+        self.drift_tolerance = drift_tolerance
+        self._lin: StripLoads | None = None
+        self._inputs = None  # (deflections, wind) the linearization was made for
+        self._pending = None  # answer to the last COMMIT (StripLoads, Pending or None)
+        self._last: LoadRequest | None = None  # the last STEP trial
+        self.linearizations = 0  # LINEARIZE requests (not predicted)
+        self.predicted = 0  # steps that ran on a predicted linearization
+        self.linearization_error = math.nan  # last reported by the aero side
+        self.linearization_error_max = 0.0
+
+    def __call__(self, req: LoadRequest):
+        if req.kind == STEP:
+            lin = self._usable(req)
+            if lin is None:
+                lin = self._ask(replace(req, kind=LINEARIZE), (req.deflections, req.wind))
+                self.linearizations += 1
+            elif self._last is None or self._last.step != req.step:
+                self.predicted += 1
+            self._last = req
+            dm = pack_motion(req.motion) - lin.point
+            L = np.concatenate([lin.force, lin.moment], axis=1) + np.einsum("kij,kj->ki", lin.jacobian, dm)
+            return StripLoads(L[:, :3], L[:, 3:])
+        if req.kind == COMMIT:
+            last = self._last
+            if last is not None and last.step == req.step and req.motion is None:
+                req = replace(last, kind=COMMIT, predict=self.predict)
+                self._inputs = (last.deflections, last.wind)
+            self._lin, self._last = None, None
+            self._pending = self.provider(req)
+            return None
+        self._lin, self._last, self._pending = None, None, None
+        return self.provider(req)
+
+    def _ask(self, req, inputs) -> StripLoads:
+        ans = self.provider(req)
+        self._note(ans)
+        self._lin, self._inputs = ans, inputs
+        return ans
+
+    def _note(self, ans):
+        e = ans.linearization_error
+        if not math.isnan(e):
+            self.linearization_error = e
+            self.linearization_error_max = max(self.linearization_error_max, e)
+
+    def _usable(self, req) -> StripLoads | None:
+        if self._pending is not None:
+            ans = self._pending.wait() if isinstance(self._pending, Pending) else self._pending
+            self._pending = None
+            if ans is not None:
+                self._note(ans)
+                self._lin = ans if ans.jacobian is not None and ans.step == req.step else None
+        lin = self._lin
+        if lin is None or lin.step != req.step or not math.isclose(lin.t, req.t, rel_tol=0.0, abs_tol=1e-12):
+            return None
+        if not _same_inputs(self._inputs, (req.deflections, req.wind)):
+            return None
+        dm = (pack_motion(req.motion) - lin.point)[:, NONLINEAR_COLUMNS]
+        J = lin.jacobian[:, :, NONLINEAR_COLUMNS]
+        first = np.max(np.abs(np.einsum("kij,kj->ki", J, dm)))
+        scale = max(np.max(np.abs(lin.force)), np.max(np.abs(lin.moment)), 1e-300)
+        return lin if first <= self.drift_tolerance * scale else None
+
+
+def _same_inputs(a, b) -> bool:
+    if a is None:
+        return False
+    (da, wa), (db, wb) = a, b
+    if (da or None) != (db or None):
+        return False
+    if wa is None or wb is None:
+        return wa is None and wb is None
+    return bool(np.array_equal(np.asarray(wa), np.asarray(wb)))
 
 
 def commit(system, step: int, t: float) -> None:
@@ -227,6 +451,8 @@ class PartitionedSystem:
         m = self.model
         aev = m.evaluate(ev.kin, ev.beta, np.zeros(m.n_states), ev.t, ev.C_BG, None, dynamic=True,
                          deflections=getattr(ev, "deflections", None), wind=getattr(ev, "wind", None))
+        from .strips import tangent_blocks
+
         S_qq, S_ql, S_lq = tangent_blocks(m, aev, ev.kin, base.T, gp)
         S_ll = m.inflow_tangent(aev, gp)
         S[:nq, :nq] += S_qq - S_ql @ np.linalg.solve(S_ll, S_lq)
@@ -246,17 +472,31 @@ def step_inputs(inputs: dict | None, step: int, dt: float) -> dict:
     return out
 
 
-def in_process(system: BeamSystem, params: AlphaParams) -> tuple[PartitionedSystem, InflowServer]:
+def in_process(system: BeamSystem, params: AlphaParams, scheme: str = "predicted") -> tuple[PartitionedSystem,
+                                                                                           InflowServer]:
     """The partitioned system with its aero side in this process: what an aero node computes, without
     a graph (offline runs reproduce a node-mode launch with it)."""
     server = InflowServer(system.aero, params)
-    return partition(system, server), server
+    return partition(system, server, scheme), server
 
 
-def partition(system: BeamSystem, provider: Callable[[LoadRequest], StripLoads]) -> PartitionedSystem:
-    """The same system with its aerodynamics answered by `provider` (e.g. an aero node)."""
+def partition(system: BeamSystem, provider: Callable[[LoadRequest], StripLoads],
+              scheme: str = "predicted") -> PartitionedSystem:
+    """The same system with its aerodynamics answered by `provider` (e.g. an aero node).  `scheme`:
+    "predicted" (one answer per step, see the module docstring), "linearized", or "exact" (a round
+    trip per sub-iterate)."""
     if system.aero is None:
         raise ValueError("the system has no aerodynamic model to partition")
     if system.n_body:
         raise NotImplementedError("aerodynamics on a free-flying structure comes with the flight issue")
+    if scheme not in SCHEMES:
+        raise ValueError(f"coupling scheme must be one of {', '.join(SCHEMES)}, got {scheme!r}")
+    if scheme != "exact":
+        provider = LinearizedLoads(provider, predict=scheme == "predicted")
     return PartitionedSystem(replace(system, aero=None), system.aero, provider)
+
+
+def coupling_of(system) -> LinearizedLoads | None:
+    """The solver-side linearization of a partitioned system (None for the exact scheme or no coupling)."""
+    p = getattr(system, "provider", None) if isinstance(system, PartitionedSystem) else None
+    return p if isinstance(p, LinearizedLoads) else None

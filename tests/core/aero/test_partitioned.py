@@ -1,5 +1,7 @@
 """The partitioned coupling (aero side owning the inflow, as the aero node does) against the
 monolithic (embedded) step: same static state, same transient, same work per step."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -21,7 +23,7 @@ def pair():
         calls.append(req.kind)
         return server(req)
 
-    return case, emb, pt.partition(emb, provider), server, calls
+    return case, emb, pt.partition(emb, provider, "exact"), server, calls
 
 
 def test_static_aeroelastic_state_is_the_embedded_one(pair):
@@ -63,3 +65,68 @@ def test_a_request_out_of_order_is_an_error_not_a_silent_restart(pair):
         ga.step(part, state, 0.01, ga.AlphaParams(), pt.step_inputs(None, 5, 0.01))
     with pytest.raises(pt.CouplingError, match="commit of step 7"):
         pt.commit(part, 7, 0.07)
+
+
+@pytest.mark.parametrize("scheme", ["linearized", "predicted"])
+def test_linearized_schemes_follow_the_embedded_one_with_one_answer_per_step(pair, scheme):
+    """Sub-iterations on the loads linearized about the step's first motion (the inflow's exact response
+    included); the COMMIT carries the accepted motion, where the aero side advances lambda exactly."""
+    case, emb, _, _, _ = pair
+    server = pt.InflowServer(emb.aero, ga.AlphaParams.of(case.transient))
+    calls, errors = [], []
+
+    def provider(req):
+        calls.append((req.kind, req.motion is not None))
+        out = server(req)
+        if req.kind == pt.COMMIT and req.motion is not None:
+            errors.append(server.linearization_error)
+        return out
+
+    part = pt.partition(emb, provider, scheme)
+    re = solvers.simulate(case, emb, duration=3.0, record_nodes=False)
+    rp = solvers.simulate(case, part, duration=3.0, record_nodes=False)
+    assert re.error is None and rp.error is None
+    ze, zp = np.array(re.tip_displacement), np.array(rp.tip_displacement)
+    assert np.max(np.abs(ze - zp)) < 1e-3 * np.ptp(ze[:, 2])
+    steps = rp.steps
+    linearize = sum(1 for k, _ in calls if k == pt.LINEARIZE)
+    assert not any(k == pt.STEP for k, _ in calls)  # no sub-iterate goes to the aero side
+    assert sum(1 for k, m in calls if k == pt.COMMIT and m) == steps  # every commit carries its motion
+    c = pt.coupling_of(part)
+    if scheme == "linearized":
+        assert linearize == steps
+    else:  # the commit's answer linearizes the next step, from the third step on
+        assert linearize <= 3 and c.predicted >= steps - 3
+    # the linearized loads at the accepted motion are the exact ones to far below the sub-iteration tolerance
+    e = np.array([x for x in errors if not np.isnan(x)])
+    assert len(e) >= steps - 1 and e.max() < 1e-6
+    assert 0 < c.linearization_error_max <= e.max()  # what the aero side reported back
+    assert server.committed.step == steps and server.committed.t == pytest.approx(rp.t[-1])
+
+
+def test_the_jacobian_is_the_derivative_of_the_loads(pair):
+    """The LINEARIZE answer's jacobian against central differences of the aero side's exact trial."""
+    case, emb, _, _, _ = pair
+    params = ga.AlphaParams.of(case.transient)
+    server = pt.InflowServer(emb.aero, params)
+    part = pt.partition(emb, server, "exact")
+    state = solvers.initial(part, case)
+    state, _ = ga.step(part, state, 0.01, params, pt.step_inputs(None, 1, 0.01))
+    pt.commit(part, 1, state.t)
+    ev = part.evaluate(state.q, state.qd, state.u, state.pose, state.t)
+    motion = emb.aero.strip_motion(ev.kin, ev.beta, ev.h_acc0)
+    req = pt.LoadRequest(pt.LINEARIZE, 2, state.t + 0.01, 0.01, motion, ev.C_BG)
+    ans = server(req)
+    p0 = pt.pack_motion(motion)
+    rng = np.random.default_rng(1)
+    d = rng.standard_normal(p0.shape) * np.maximum(np.abs(p0), 1.0) * 1e-5
+    d[:, :9] *= 0.1
+
+    def loads(p):
+        st, aev = pt.inflow_trial(emb.aero, server.committed, replace(req, motion=pt.unpack_motion(p)), params)
+        return np.concatenate([aev.strip_forces, aev.strip_moments], axis=1)
+
+    central = (loads(p0 + d) - loads(p0 - d)) / 2.0
+    lin = np.einsum("kij,kj->ki", ans.jacobian, d)
+    assert np.max(np.abs(lin - central)) < 1e-5 * np.max(np.abs(central))
+    assert np.allclose(np.concatenate([ans.force, ans.moment], axis=1), loads(p0), rtol=0, atol=1e-12)
