@@ -10,11 +10,10 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
-import pytest
+from ros_required import require_ros
 
-rclpy = pytest.importorskip("rclpy")
+rclpy = require_ros()
 from rclpy.serialization import deserialize_message  # noqa: E402
 from strainbeam_msgs.srv import StepN  # noqa: E402
 
@@ -23,7 +22,21 @@ from strainbeam_ros.ros.messages import message_class  # noqa: E402
 from graph_helpers import domain as graph_domain, env as graph_env  # noqa: E402
 
 STEPS = 12
-DATA_TOPICS_EXCLUDED = {"/aero/motion", "/aero/loads", "/diagnostics", "/rosout", "/parameter_events"}
+# what `launch --record` must hold (docs/ros_service.md, docs/recording.md): the solver's outputs, the
+# aero node's aero/state, /clock and /diagnostics; not the solver <-> aero protocol (aero/motion,
+# aero/loads), /rosout or /parameter_events
+RECORDED_TOPICS = {
+    "/beam/poses": "geometry_msgs/msg/PoseArray",
+    "/beam/state": "strainbeam_msgs/msg/BeamState",
+    "/strain_gauges": "strainbeam_msgs/msg/StrainGaugeArray",
+    "/strain_gauges/root_bending": "strainbeam_msgs/msg/StrainGauge",
+    "/strain_gauges/root_torsion": "strainbeam_msgs/msg/StrainGauge",
+    "/body/odom": "nav_msgs/msg/Odometry",
+    "/aero/state": "strainbeam_msgs/msg/AeroState",
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+}
+DATA_TOPICS_EXCLUDED = {"/diagnostics"}  # wall-clock figures: not in an offline bag
 
 
 def _by_topic(bag):
@@ -50,8 +63,8 @@ def test_recorded_launch_equals_offline_bag(tmp_path):
         node = rclpy.create_node("stepper", context=ctx)
         client = node.create_client(StepN, "/strainbeam_solver/step_n")
         assert client.wait_for_service(timeout_sec=90), "solver service never appeared"
-        # the solver publishes its initial state once the recorder hears every topic; step after that
-        time.sleep(2.0)
+        # no wait needed: the steps are queued, and the solver publishes its initial state (then
+        # steps) only once the recorder hears every topic (wait_for_all_topics)
         fut = client.call_async(StepN.Request(steps=STEPS))
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
@@ -72,6 +85,12 @@ def test_recorded_launch_equals_offline_bag(tmp_path):
                        env=env, capture_output=True, text=True, timeout=240)
     assert r.returncode == 0, r.stderr
     assert bag_info(launched).finalized
+    # the recorded topic list itself, before any filtering
+    recorded = {}
+    for m in read_messages(launched):
+        recorded.setdefault(m.topic, set()).add(m.type_name)
+        assert m.publish_time_ns == m.log_time_ns, m.topic  # docs/recording.md: both are sim time
+    assert recorded == {t: {ty} for t, ty in RECORDED_TOPICS.items()}
     a, b = _by_topic(launched), _by_topic(offline / "bag")
     assert set(a) == set(b)
     assert "/aero/state" in a and "/strain_gauges/root_bending" in a
