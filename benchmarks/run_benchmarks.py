@@ -558,6 +558,13 @@ def main(argv=None) -> int:
               "a developed LCO needs the full 100 s):")
         print(fmt_lco_accuracy(lco_rows))
 
+    try:
+        mach["load_average_at_end"] = [round(x, 2) for x in os.getloadavg()]
+        print(f"\nload average at the end: {mach['load_average_at_end']} (at the start: {mach.get('load_average_at_start')}; "
+              f"{os.cpu_count()} CPUs; the benchmark itself accounts for about 1, more means other work shared the machine)")
+    except OSError:
+        pass
+
     if args.json:
         out = {"machine": mach, "quick": args.quick, "repeats": repeats, "caveats": CAVEATS,
                "runs": rows, "opensees_peer": peer, "dt_convergence": conv, **sections}

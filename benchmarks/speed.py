@@ -246,7 +246,7 @@ def _import_profile(env) -> dict:
     p = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=1800)
     if p.returncode != 0:
         raise RuntimeError(f"-X importtime run exited {p.returncode}")
-    total, top = 0, {}
+    total, top, own = 0, {}, {}
     for line in p.stderr.splitlines():
         if not line.startswith("import time:") or "self [us]" in line:
             continue
@@ -259,11 +259,15 @@ def _import_profile(env) -> dict:
             continue
         name = parts[2][1:] if parts[2].startswith(" ") else parts[2]
         total += self_us
+        pkg = name.strip().split(".")[0]
+        own[pkg] = own.get(pkg, 0) + self_us  # every module of the package, wherever imported from
         if name.strip() and not name.startswith(" "):  # a top-level import (nested ones are indented)
-            pkg = name.strip().split(".")[0]
             top[pkg] = top.get(pkg, 0) + cum_us
-    biggest = sorted(top.items(), key=lambda kv: -kv[1])[:6]
-    return {"import_s": total / 1e6, "top_level_s": {k: v / 1e6 for k, v in biggest}}
+
+    def biggest(d):
+        return {k: v / 1e6 for k, v in sorted(d.items(), key=lambda kv: -kv[1])[:6]}
+
+    return {"import_s": total / 1e6, "top_level_s": biggest(top), "by_package_s": biggest(own)}
 
 
 def startup(cold_runs: int, warm_runs: int) -> dict:
@@ -441,8 +445,11 @@ def fmt_startup(s: dict) -> str:
     if s["warm_s"]:
         lines.append(f"  warm (cache present):                  median {s['warm_median_s']:.2f} s  "
                      f"(runs {', '.join(f'{w:.2f}' for w in s['warm_s'])})")
-    lines.append(f"  import time (-X importtime, sum of self times, warm): {s['import_s']:.2f} s; largest top-level: "
-                 + ", ".join(f"{k} {v:.2f} s" for k, v in s["top_level_s"].items()))
+    lines.append(f"  import time (-X importtime, sum of self times, warm): {s['import_s']:.2f} s; largest top-level "
+                 "imports (cumulative): " + ", ".join(f"{k} {v:.2f} s" for k, v in s["top_level_s"].items()))
+    if "by_package_s" in s:
+        lines.append("  by package (self times of all its modules): "
+                     + ", ".join(f"{k} {v:.2f} s" for k, v in s["by_package_s"].items()))
     return "\n".join(lines)
 
 
