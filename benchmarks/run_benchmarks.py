@@ -16,10 +16,17 @@ Cases (Su & Cesnik, strain-based modal approach):
     the paper's).
 
 Each run is `load_case` + `solvers.build_system(case, modes=k)` +
-`solvers.simulate(case, system, record_nodes=False)`; only `simulate` is timed.
+`solvers.simulate(case, system, record_nodes=False)`; only `simulate` is timed, after an
+untimed two-step run of the same system (compiled kernels loaded or compiled before timing).
 The wall time is the median of --repeats runs (default 3 for Tables 3-4, 1 for the
 LCO group unless --repeats is given).  --quick: one run of 0.2 s simulated time per
 solver of Tables 3-4 and no dt-convergence study (the LCO group keeps --lco-duration).
+
+Issue 9 sections (benchmarks/speed.py): the OpenSeesPy peer of the cantilever (own Python 3.12
+venv, created on demand; runs alternated with ours; tip peaks vs a converged reference), modal vs
+FEM, start-up of a whole CLI process (cold / warm numba cache, import time), cost growth at
+10-160 elements, the HALE wing at 20 and 40 elements.  Flags: --no-opensees,
+--refresh-reference, --hale-duration T, --skip startup growth hale dt.
 
 See benchmarks/README.md for the columns and the caveats of the paper comparison.
 """
@@ -139,6 +146,7 @@ def _timed(case, k, repeats: int, duration: float, about: str | None = None, bet
     system, modes, idx = solvers.build_system(case, modes=k, about=about)
     setup_s = time.perf_counter() - t0
     dt = case.transient.dt
+    speed.warm_up(case, system, dt)
     walls, res = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()

@@ -308,6 +308,14 @@ def startup(cold_runs: int, warm_runs: int) -> dict:
 # cost growth and the HALE wing
 # ---------------------------------------------------------------------------------------------
 
+def warm_up(case, system, dt) -> None:
+    """An untimed two-step run of the system, so that the timed runs find the compiled kernels loaded
+    (or compiled) and the lazy imports done."""
+    from strainbeam_ros.core import solvers
+
+    solvers.simulate(case, system, duration=2 * dt, dt=dt, record_nodes=False)
+
+
 def _time_simulate(case, system, duration, dt, repeats):
     from strainbeam_ros.core import solvers
 
@@ -336,6 +344,7 @@ def growth(repeats: int, duration: float, elements=GROWTH_ELEMENTS) -> dict:
         case = load_case(CASES / "cantilever_1m.yaml", [f"structure.elements={n}"])
         system, _, _ = solvers.build_system(case)
         dt = case.transient.dt
+        warm_up(case, system, dt)
         walls, res = _time_simulate(case, system, duration, dt, repeats)
         wall = statistics.median(walls)
         steps = max(res.steps, 1)
@@ -367,6 +376,7 @@ def hale(repeats: int, duration: float, elements=HALE_ELEMENTS) -> dict:
         case = load_case(CASES / "hale_wing_aero.yaml", [f"structure.elements={n}"])
         system, _, _ = solvers.build_system(case)
         dt = case.transient.dt
+        warm_up(case, system, dt)
         setup_walls, _ = _time_simulate(case, system, dt, dt, repeats)
         walls, res = _time_simulate(case, system, duration, dt, repeats)
         wall, setup = statistics.median(walls), statistics.median(setup_walls)
