@@ -366,8 +366,9 @@ def growth(repeats: int, duration: float, elements=GROWTH_ELEMENTS) -> dict:
 
 def hale(repeats: int, duration: float, elements=HALE_ELEMENTS) -> dict:
     """hale_wing_aero, FEM with embedded aerodynamics at the case's dt (10 ms), from the static
-    aeroelastic state.  ms per step of the marching = (wall(T) - wall(one step)) / (steps - 1), medians:
-    the initial static aeroelastic solution (and the first step) drop out."""
+    aeroelastic state.  ms per step of the marching = (wall(T) - wall(one step)) / (steps - 1), the
+    median of the runs and the fastest of at least 3 one-step runs: the initial static aeroelastic
+    solution (and the first step) drop out."""
     from strainbeam_ros.config import load_case
     from strainbeam_ros.core import solvers
 
@@ -377,9 +378,9 @@ def hale(repeats: int, duration: float, elements=HALE_ELEMENTS) -> dict:
         system, _, _ = solvers.build_system(case)
         dt = case.transient.dt
         warm_up(case, system, dt)
-        setup_walls, _ = _time_simulate(case, system, dt, dt, repeats)
+        setup_walls, _ = _time_simulate(case, system, dt, dt, max(3, repeats))
         walls, res = _time_simulate(case, system, duration, dt, repeats)
-        wall, setup = statistics.median(walls), statistics.median(setup_walls)
+        wall, setup = statistics.median(walls), min(setup_walls)  # fixed work: noise only adds to it
         ms = 1e3 * (wall - setup) / max(res.steps - 1, 1)
         d = np.asarray(res.tip_displacement)[:, 2]
         rows.append({"elements": n, "dof_elastic": int(system.nq), "dof_aero": int(system.n_inflow), "dt_s": dt,
@@ -490,8 +491,9 @@ def fmt_hale(h: dict, full_duration: float) -> str:
         lines.append(f"{r['elements']:>9}{dof:>15}{1e3 * r['dt_s']:>9.3g}{r['steps']:>7}{r['wall_s']:>10.2f}"
                      f"{r['ms_per_step']:>9.3f}{r['real_time_factor']:>8.2f}{r['rtf_including_start']:>17.2f}"
                      f"{r['iterations_mean']:>9.2f}{rng:>20}" + (f"  ERROR: {r['error']}" if r["error"] else ""))
-    lines.append("ms/step = (wall of the run - wall of a one-step run) / (steps - 1): the marching alone, without the "
-                 "initial static aeroelastic solution; RTF = dt / (ms/step); 'RTF incl. start' = simulated s / whole wall.")
+    lines.append("ms/step = (median wall of the run - fastest of >= 3 one-step runs) / (steps - 1): the marching alone, "
+                 "without the initial static aeroelastic solution; RTF = dt / (ms/step); 'RTF incl. start' = simulated s / "
+                 "whole wall. Short runs (--quick) make this difference noisy.")
     r20 = next((r for r in h["rows"] if r["elements"] == 20), None)
     if r20:
         lines.append(f"issue 9 target: 20 el. >= {TARGETS['hale_rtf']:g}x real time over 100 s: "
