@@ -101,8 +101,8 @@ class AeroNode(Node):
         if st is None or aev is None or st.step == self._published_step:
             return
         self._published_step = st.step
-        for msg in outputs.aero_states(self.case, self.model, st.t, st.lam, aev):
-            self.pub_state.publish(msg)
+        for data in outputs.aero_states_cdr(self.case, self.model, st.t, st.lam, aev):
+            self.pub_state.publish(data)
 
 
 def main(args=None):

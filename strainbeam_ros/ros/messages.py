@@ -362,3 +362,179 @@ def wind_from_msg(msg) -> tuple[int, np.ndarray]:
     if msg.header.frame_id and not msg.header.frame_id.endswith(frames.WORLD_FRAME):
         raise CommandError(f"wind must be given in the world frame, got frame {msg.header.frame_id!r}")
     return stamp_ns(msg.header.stamp), frames.vector_from_ros(v)
+
+
+# ---- serialized outputs: CDR bytes straight from numpy (no per-element Python objects) ----
+#
+# What the solver publishes every step is written here as the XCDR1 little-endian bytes rclpy's
+# serialize_message would make (`Publisher.publish(bytes)` sends them as they are, the offline bag
+# writes them), from whole arrays: a PoseArray of 41 nodes is one tobytes() instead of 41 Pose, Point
+# and Quaternion objects.  Alignment is relative to the payload after the 4-byte encapsulation
+# header; padding is zero (rclpy's is left uninitialized).  tests/ros/test_serialized_messages.py
+# decodes every one with rclpy and compares it with the typed builders above.
+
+_ENCAPSULATION = b"\x00\x01\x00\x00"
+_ZEROS = bytes(8)
+
+
+class Cdr:
+    """An XCDR1 little-endian writer of the few shapes the outputs need."""
+
+    __slots__ = ("parts", "n")
+
+    def __init__(self):
+        self.parts = [_ENCAPSULATION]
+        self.n = 0
+
+    def _put(self, b: bytes, align: int):
+        pad = -self.n % align
+        if pad:
+            self.parts.append(_ZEROS[:pad])
+            self.n += pad
+        self.parts.append(b)
+        self.n += len(b)
+
+    def u8(self, v: int):
+        self._put(bytes((v,)), 1)
+
+    def u32(self, v: int):
+        self._put(int(v).to_bytes(4, "little"), 4)
+
+    def u64(self, v: int):
+        self._put(int(v).to_bytes(8, "little"), 8)
+
+    def f64(self, v: float):
+        self._put(np.float64(v).tobytes(), 8)
+
+    def string(self, s: str):
+        b = s.encode()
+        self._put((len(b) + 1).to_bytes(4, "little"), 4)
+        self.parts.append(b + b"\x00")
+        self.n += len(b) + 1
+
+    def strings(self, items):
+        self.u32(len(items))
+        for s in items:
+            self.string(s)
+
+    def doubles(self, a):
+        """float64[N] (fixed): the values, aligned."""
+        self._put(np.ascontiguousarray(a, dtype="<f8").tobytes(), 8)
+
+    def f64_seq(self, a):
+        """float64[] (or a sequence of structs of doubles, rows of a 2-D array): count, then the values."""
+        a = np.ascontiguousarray(a, dtype="<f8")
+        self.u32(a.shape[0] if a.ndim else 1)
+        if a.size:
+            self._put(a.tobytes(), 8)
+
+    def u32_seq(self, a):
+        a = np.ascontiguousarray(a, dtype="<u4")
+        self.u32(a.size)
+        if a.size:
+            self._put(a.tobytes(), 4)
+
+    def header(self, ns: int, frame_id: str):
+        sec, nsec = divmod(ns, 1_000_000_000)
+        self._put(int(sec).to_bytes(4, "little", signed=True) + int(nsec).to_bytes(4, "little"), 4)
+        self.string(frame_id)
+
+    def bytes(self) -> bytes:
+        return b"".join(self.parts)
+
+
+def _ns(t: float) -> int:
+    sec, nsec = frames.sim_time(t)
+    return sec * 1_000_000_000 + nsec
+
+
+def pose_rows(positions_G: np.ndarray, rotations_G: np.ndarray) -> np.ndarray:
+    """(Nn, 7) geometry_msgs/Pose fields (x, y, z, qx, qy, qz, qw) in REP-103 axes (see poses())."""
+    return np.concatenate([frames.vector_to_ros(positions_G),
+                           frames.quaternion_xyzw(frames.rotation_to_ros(rotations_G))], axis=1)
+
+
+def pose_array_cdr(t: float, rows: np.ndarray, frame_id: str) -> bytes:
+    """geometry_msgs/PoseArray from pose_rows(), serialized."""
+    w = Cdr()
+    w.header(_ns(t), frame_id)
+    w.f64_seq(rows)
+    return w.bytes()
+
+
+def odometry_cdr(t: float, P_B, C_GB, v_G, w_B, world: str, body: str) -> bytes:
+    """nav_msgs/Odometry as odometry() builds it, serialized."""
+    w = Cdr()
+    w.header(_ns(t), world)
+    w.string(body)
+    pose = np.concatenate([frames.vector_to_ros(P_B), frames.quaternion_xyzw(frames.rotation_to_ros(C_GB))])
+    w.doubles(np.concatenate([pose, np.zeros(36)]))
+    v_body = frames.vector_to_ros(np.asarray(C_GB).T @ np.asarray(v_G, float))
+    w.doubles(np.concatenate([v_body, frames.vector_to_ros(np.asarray(w_B, float)), np.zeros(36)]))
+    return w.bytes()
+
+
+def beam_state_cdr(t: float, step: int, eps, eps_dot, q, qd, modal: bool, rows, node_vel_G, node_omega_G,
+                   member_names, member_node_counts, iterations: int, residual: float, frame_id: str) -> bytes:
+    """strainbeam_msgs/BeamState as beam_state() builds it (node poses from pose_rows()), serialized."""
+    w = Cdr()
+    w.header(_ns(t), frame_id)
+    w.u64(step)
+    w.f64_seq(eps)
+    w.f64_seq(eps_dot)
+    w.f64_seq(q if modal else np.zeros(0))
+    w.f64_seq(qd if modal else np.zeros(0))
+    w.f64_seq(rows)
+    w.f64_seq(np.concatenate([frames.vector_to_ros(node_vel_G), frames.vector_to_ros(node_omega_G)], axis=1))
+    w.strings(list(member_names))
+    w.u32_seq(member_node_counts)
+    w.u32(iterations)
+    w.f64(residual)
+    return w.bytes()
+
+
+def _gauge(w: Cdr, ns: int, frame_id: str, name: str, reading: float, true_value: float, valid: bool):
+    w.header(ns, frame_id)
+    w.string(name)
+    w.f64(reading)
+    w.f64(true_value)
+    w.u8(1 if valid else 0)
+
+
+def strain_gauges_cdr(t: float, names, readings, true_values, valid, frame_id: str) -> tuple[bytes, list]:
+    """(StrainGaugeArray, [StrainGauge per gauge]) as strain_gauges() builds them, serialized."""
+    ns = _ns(t)
+    rows = list(zip(names, np.asarray(readings, float).tolist(), np.asarray(true_values, float).tolist(),
+                    [bool(v) for v in valid]))
+    arr = Cdr()
+    arr.header(ns, frame_id)
+    arr.u32(len(rows))
+    each = []
+    for n, r, x, ok in rows:
+        _gauge(arr, ns, frame_id, n, r, x, ok)
+        one = Cdr()
+        _gauge(one, ns, frame_id, n, r, x, ok)
+        each.append(one.bytes())
+    return arr.bytes(), each
+
+
+def clock_cdr(t: float) -> bytes:
+    w = Cdr()
+    sec, nsec = frames.sim_time(t)
+    w._put(int(sec).to_bytes(4, "little", signed=True) + int(nsec).to_bytes(4, "little"), 4)
+    return w.bytes()
+
+
+def aero_state_cdr(t: float, member: str, strip_s, inflow, states_per_strip: int, aev, speed: float) -> bytes:
+    """strainbeam_msgs/AeroState as aero_state() builds it, serialized."""
+    w = Cdr()
+    w.header(_ns(t), member)
+    w.f64_seq(np.asarray(inflow, float).reshape(-1))
+    w.u32(states_per_strip)
+    w.f64_seq(strip_s)
+    w.f64_seq(aev.alpha)
+    w.f64_seq(np.einsum("ki,ki->k", aev.strip_forces, aev.a1_z))
+    w.f64_seq(np.einsum("ki,ki->k", aev.strip_moments, aev.w_x))
+    w.f64_seq(np.einsum("ki,ki->k", aev.strip_forces, aev.a1_y))
+    w.f64(speed)
+    return w.bytes()

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import json
 
-from rclpy.serialization import serialize_message
-
 from ..core import solvers
 from ..core.aero import partitioned
 from ..core.integrators import generalized_alpha as ga
@@ -55,14 +53,14 @@ class BagSink:
         ev = info.evaluation if info is not None else self.system.evaluate(s.q, s.qd, s.u, s.pose, s.t,
                                                                              with_mass=False)
         self.out.update_gauges(s.t, ev)
-        msgs = self.out.messages(s, ev, info.iterations if info else 0, info.residual if info else 0.0)
+        msgs = self.out.serialized(s, ev, info.iterations if info else 0, info.residual if info else 0.0)
         if self.server is not None:
             st = self.server.committed
-            msgs[-1:-1] = [("aero/state", m) for m in outputs.aero_states(
+            msgs[-1:-1] = [("aero/state", m) for m in outputs.aero_states_cdr(
                 self.case, self.aero, st.t, st.lam, self.server.last_evaluation)]
         ns = int(round(s.t * 1e9))
-        for topic, msg in msgs:
-            self.bag.write(topic, ns, serialize_message(msg))
+        for topic, data in msgs:
+            self.bag.write(topic, ns, data)
         self.messages += len(msgs)
 
 

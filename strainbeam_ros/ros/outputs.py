@@ -43,6 +43,7 @@ class Outputs:
         self.world = frame_prefix + frames.WORLD_FRAME
         self.body = frame_prefix + frames.BODY_FRAME
         self.embedded_aero = embedded_aero  # publish aero/state from the solver's own model (embedded mode)
+        self._members = None  # (member names, node counts) of beam/state
         self.reset(0.0)
 
     def reset(self, t0: float):
@@ -60,44 +61,83 @@ class Outputs:
         self.gauge_state, read, valid = sensors.GaugeBank.update(self.case.gauges, self.gauge_state, t, true)
         self.gauge_output = (read, true, valid)
 
-    def messages(self, s, ev, iterations: int, residual: float, deflections=None) -> list:
-        """[(topic, message)] for the state s (ev: its evaluation), in publishing order."""
+    def _arrays(self, s, ev, deflections):
+        """What one state's messages carry, as arrays (paper axes; the builders convert)."""
         system = self.system
         if ev is None:
             ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
         _, nodes_G, _ = solvers.outputs(system, s, self.tip, ev)
         C = s.pose.C_GB
         R_G = C @ ev.kin.G[:, 0:3, 0:3]
-        t = s.t
-        pose_list = messages.poses(nodes_G, R_G)
-        out = [("beam/poses", messages.pose_array(t, nodes_G, R_G, self.world, pose_list))]
         beta = s.u[:6] if system.n_body else np.zeros(6)
-        out.append(("body/odom", messages.odometry(t, s.pose.P_B, C, C @ beta[0:3], beta[3:6], self.world,
-                                                   self.body)))
         # node velocities (inertial, in G): relative h rates plus the body's motion
         hd = ev.kin.h_dot_rel.reshape(-1, 4, 3)
         G = ev.kin.G
         omega = kinematics.angular_rate(G[:, 0:3, 0:3], hd[:, 1:4])
         vel = hd[:, 0] + beta[0:3] + np.cross(beta[3:6], G[:, 0:3, 3])
-        asm = system.asm
-        out.append(("beam/state", messages.beam_state(
-            t, s.index, ev.eps, ev.eps_dot, s.q, s.qd, system.T is not None, nodes_G, R_G, vel @ C.T,
-            (omega + beta[3:6]) @ C.T, [m.name for m in asm.structure.members], [c.n_nodes for c in asm.chains],
-            iterations, residual, self.world, pose_list)))
-        if self.case.gauges and self.gauge_output is not None:
-            arr, each = messages.strain_gauges(t, [g.name for g in self.case.gauges], *self.gauge_output,
-                                               self.world)
-            out.append(("strain_gauges", arr))
-            out.extend((f"strain_gauges/{g.name}", m) for g, m in zip(self.case.gauges, each))
+        a = dict(ev=ev, nodes_G=nodes_G, R_G=R_G, C=C, beta=beta, vel_G=vel @ C.T, omega_G=(omega + beta[3:6]) @ C.T)
         if self.embedded_aero is not None:
             am = self.embedded_aero
             # loads at the step's accelerations (apparent mass included), as the aero node reports them
             x = np.concatenate([s.qdd, s.u_dot])
             acc = ev.h_acc0 + ev.h_accelerations(x) if ev.h_acc0 is not None else None
             lam = s.u[system.n_body:]
-            aev = am.loads(am.strip_motion(ev.kin, beta[:system.n_body], acc), lam, t, C.T, deflections)
-            out.extend(("aero/state", m) for m in aero_states(self.case, am, t, lam, aev))
+            a["aero"] = (lam, am.loads(am.strip_motion(ev.kin, beta[:system.n_body], acc), lam, s.t, C.T, deflections))
+        return a
+
+    def messages(self, s, ev, iterations: int, residual: float, deflections=None) -> list:
+        """[(topic, message)] for the state s (ev: its evaluation), in publishing order (typed messages,
+        one Python object per element: the reference serialized() is checked against)."""
+        system = self.system
+        a = self._arrays(s, ev, deflections)
+        ev, nodes_G, R_G, C, beta = a["ev"], a["nodes_G"], a["R_G"], a["C"], a["beta"]
+        t = s.t
+        pose_list = messages.poses(nodes_G, R_G)
+        out = [("beam/poses", messages.pose_array(t, nodes_G, R_G, self.world, pose_list))]
+        out.append(("body/odom", messages.odometry(t, s.pose.P_B, C, C @ beta[0:3], beta[3:6], self.world,
+                                                   self.body)))
+        asm = system.asm
+        out.append(("beam/state", messages.beam_state(
+            t, s.index, ev.eps, ev.eps_dot, s.q, s.qd, system.T is not None, nodes_G, R_G, a["vel_G"],
+            a["omega_G"], [m.name for m in asm.structure.members], [c.n_nodes for c in asm.chains],
+            iterations, residual, self.world, pose_list)))
+        if self.case.gauges and self.gauge_output is not None:
+            arr, each = messages.strain_gauges(t, [g.name for g in self.case.gauges], *self.gauge_output,
+                                               self.world)
+            out.append(("strain_gauges", arr))
+            out.extend((f"strain_gauges/{g.name}", m) for g, m in zip(self.case.gauges, each))
+        if "aero" in a:
+            lam, aev = a["aero"]
+            out.extend(("aero/state", m) for m in aero_states(self.case, self.embedded_aero, t, lam, aev))
         out.append(("/clock", messages.clock(t)))
+        return out
+
+    def serialized(self, s, ev, iterations: int, residual: float, deflections=None) -> list:
+        """[(topic, CDR bytes)]: the same messages as messages(), serialized straight from the arrays
+        (what the solver node publishes and the offline bag writes)."""
+        system = self.system
+        a = self._arrays(s, ev, deflections)
+        ev, nodes_G, R_G, C, beta = a["ev"], a["nodes_G"], a["R_G"], a["C"], a["beta"]
+        t = s.t
+        rows = messages.pose_rows(nodes_G, R_G)
+        out = [("beam/poses", messages.pose_array_cdr(t, rows, self.world)),
+               ("body/odom", messages.odometry_cdr(t, s.pose.P_B, C, C @ beta[0:3], beta[3:6], self.world,
+                                                   self.body))]
+        if self._members is None:
+            asm = system.asm
+            self._members = ([m.name for m in asm.structure.members], [c.n_nodes for c in asm.chains])
+        out.append(("beam/state", messages.beam_state_cdr(
+            t, s.index, ev.eps, ev.eps_dot, s.q, s.qd, system.T is not None, rows, a["vel_G"], a["omega_G"],
+            *self._members, iterations, residual, self.world)))
+        if self.case.gauges and self.gauge_output is not None:
+            arr, each = messages.strain_gauges_cdr(t, [g.name for g in self.case.gauges], *self.gauge_output,
+                                                   self.world)
+            out.append(("strain_gauges", arr))
+            out.extend((f"strain_gauges/{g.name}", m) for g, m in zip(self.case.gauges, each))
+        if "aero" in a:
+            lam, aev = a["aero"]
+            out.extend(("aero/state", m) for m in aero_states_cdr(self.case, self.embedded_aero, t, lam, aev))
+        out.append(("/clock", messages.clock_cdr(t)))
         return out
 
 
@@ -109,4 +149,16 @@ def aero_states(case, model, t: float, lam, aev) -> list:
         out.append(messages.aero_state(t, case.structure.members[mi].name, model.strip_s[on],
                                        np.asarray(lam).reshape(model.n_strips, model.N)[on].reshape(-1), model.N,
                                        messages.strip_subset(aev, on), case.aero.speed))
+    return out
+
+
+def aero_states_cdr(case, model, t: float, lam, aev) -> list:
+    """aero_states(), serialized."""
+    out = []
+    lam = np.asarray(lam).reshape(model.n_strips, model.N)
+    for mi in case.aero.members:
+        on = np.nonzero(model.strip_member == mi)[0]
+        out.append(messages.aero_state_cdr(t, case.structure.members[mi].name, model.strip_s[on],
+                                           lam[on].reshape(-1), model.N, messages.strip_subset(aev, on),
+                                           case.aero.speed))
     return out

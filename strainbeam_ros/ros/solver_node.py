@@ -249,8 +249,8 @@ class SolverNode(Node):
 
     def publish(self, s: ga.State, ev):
         inputs = self._inputs(s.t) or {}
-        for topic, msg in self.out.messages(s, ev, self.iterations, self.residual, inputs.get("deflections")):
-            self.pubs[topic].publish(msg)
+        for topic, data in self.out.serialized(s, ev, self.iterations, self.residual, inputs.get("deflections")):
+            self.pubs[topic].publish(data)  # CDR bytes built from the arrays (ros/messages.py)
         if s.index % 10 == 0:
             self._diagnose()
 
