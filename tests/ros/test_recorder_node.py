@@ -11,7 +11,10 @@ from contextlib import contextmanager
 
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+from graph_helpers import domain as graph_domain
+from ros_required import require_ros
+
+rclpy = require_ros()
 import rclpy.executors  # noqa: E402
 from geometry_msgs.msg import PoseArray  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
@@ -23,10 +26,6 @@ STEPS = 20
 STEP_NS = 1_000_000
 STEPPED = ["/beam/poses", "/beam/state", "/body/odom", "/clock"]  # published every step
 TOPICS = STEPPED + ["/diagnostics"]
-
-
-def _domain():
-    return 20 + (os.getpid() + int(time.time() * 1000)) % 200
 
 
 def _env(domain):
@@ -65,13 +64,14 @@ def _spin_until(ex, cond, timeout, what):
 
 
 def _recorded_run(tmp_path, recorder_params, gate_topics=TOPICS):
-    """Recorder + solver; the solver's first step is held (wait_for_subscribers) until the recorder
-    subscribes to every stepped topic, so nothing is published before it can be recorded.
+    """Recorder + solver; the solver's first publish is held until every one of its topics has a
+    subscriber on its own side (wait_for_all_topics: the recorder's, matched) and beam/poses has two
+    (the recorder and the probe), so nothing is published before it can be recorded.
     Returns (recorder process, the poses the probe received)."""
-    domain = _domain()
+    domain = graph_domain()
     rec = _node("recorder_node", domain, [f"output:={tmp_path / 'run'}"] + recorder_params)
     solver = _node("solver_node", domain, ["case:=cantilever_1m", f"duration:={STEPS * 1e-3}",
-                                           "wait_for_subscribers:=2"])
+                                           "wait_for_subscribers:=2", "wait_for_all_topics:=true"])
     try:
         with _probe(domain) as (node, ex):
             def subscribed():
@@ -79,7 +79,6 @@ def _recorded_run(tmp_path, recorder_params, gate_topics=TOPICS):
                            for t in gate_topics)
 
             _spin_until(ex, subscribed, 60, "the recorder's subscriptions")
-            time.sleep(0.5)  # the solver's side matches them too
             poses = []
             node.create_subscription(PoseArray, "beam/poses", poses.append, 100)  # the second subscriber: go
             _spin_until(ex, lambda: solver.poll() is not None, 60, "the solver to finish")
@@ -104,8 +103,7 @@ def _check_log_time_is_the_stamp(messages):
                                          (signal.SIGTERM, [])], ids=["sigint-selected", "sigterm-all"])
 def test_a_signal_finalizes_the_bag_with_every_step_at_its_stamp(tmp_path, sig, params):
     rec, poses = _recorded_run(tmp_path, params)
-    time.sleep(0.5)  # in flight to the recorder
-    rec.send_signal(sig)
+    rec.send_signal(sig)  # what is still in flight is taken before the bag is closed (recorder_node._drain)
     out = rec.communicate(timeout=30)[0]
     assert rec.returncode == 0, out
     assert "finalized" in out
@@ -132,11 +130,12 @@ def test_a_signal_finalizes_the_bag_with_every_step_at_its_stamp(tmp_path, sig, 
 def test_after_sigkill_repair_loses_less_than_max_chunk_duration(tmp_path):
     bound_ns = 5 * STEP_NS
     rec, _ = _recorded_run(tmp_path, [f"max_chunk_duration:={bound_ns / 1e9}"])
-    # kill once the recorder has had the last step: its first message finishes the chunk before it
+    # kill once the recorder has had the last steps: every chunk but the open one, which spans less than
+    # the bound, is then on disk (where chunks start depends on when /diagnostics arrives)
+    last = STEPS * STEP_NS
     t_end = time.monotonic() + 20
-    while time.monotonic() < t_end and (bag.bag_info(tmp_path / "run").end_ns or 0) < (STEPS - 1) * STEP_NS:
+    while time.monotonic() < t_end and (bag.bag_info(tmp_path / "run").end_ns or 0) <= last - bound_ns:
         time.sleep(0.05)
-    time.sleep(0.2)
     rec.kill()
     rec.wait(timeout=30)
     info = bag.bag_info(tmp_path / "run")
@@ -160,7 +159,7 @@ def test_a_write_error_is_logged_and_the_node_exits_non_zero(tmp_path):
     def limit():
         resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, resource.RLIM_INFINITY))
 
-    domain = _domain()
+    domain = graph_domain()
     rec = _node("recorder_node", domain, [f"output:={tmp_path / 'run'}", "compression:=none",
                                           "chunk_size:=4096"], preexec_fn=limit)
     solver = _node("solver_node", domain, ["case:=cantilever_1m", f"duration:={STEPS * 1e-3}",
