@@ -16,19 +16,11 @@ delta w = delta theta x w, which gives J_h_eps (Eq. 5-6).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
-from .lie import adjoint, hat, skew, se3_exp_d2, se3_exp_left_jacobian, se3_inv, vee
-
-# Maps element strains (eps_x, kx, ky, kz) to the twist (omega; v) per unit length.
-_S = np.zeros((6, 4))
-_S[3, 0] = 1.0
-_S[0, 1] = 1.0
-_S[1, 2] = 1.0
-_S[2, 3] = 1.0
-_XI0 = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
-
+from .step.s1_kinematics import chain_kinematics
 
 @dataclass(frozen=True)
 class Chain:
@@ -67,6 +59,14 @@ class Chain:
     @property
     def n_nodes(self) -> int:
         return 2 * self.n_elements + 1
+
+    @cached_property
+    def arrays(self):
+        """The chain as the compiled kinematics stage takes it (one member, elements 0..n-1)."""
+        n = self.n_elements
+        idx = np.arange(n, dtype=np.int64)
+        return (np.full(n, self.ds), idx - 1, 2 * idx + 2, np.zeros(n, np.int64), self.root[None].copy(),
+                np.asarray(self.station_element, np.int64), np.asarray(self.station_sigma, float))
 
     @property
     def n_stations(self) -> int:
@@ -159,77 +159,24 @@ def h_wrench(G: np.ndarray, f_h: np.ndarray) -> np.ndarray:
 
 
 def evaluate(chain: Chain, eps: np.ndarray, eps_dot: np.ndarray | None = None) -> ChainState:
-    """Frames, Jacobians and (if eps_dot is given) the J_dot*eps_dot term of every station."""
-    n, ds = chain.n_elements, chain.ds
-    eps = np.asarray(eps, float).reshape(n, 4)
-    xi = _XI0[None, :] + eps @ _S.T  # (n, 6) twist per unit length of each element
-    se, tab = chain.station_element, chain.station_table
+    """Frames, Jacobian twists and (if eps_dot is given) velocities and the J_dot*eps_dot term of every
+    station of one chain, by the compiled stage step.s1_kinematics (the one implementation)."""
+    n = chain.n_elements
+    arr = chain.arrays
     K = chain.n_stations
-    x_st = chain.extra_count
-    extra_e = se[K - x_st:]
-    # sigma of every exponential needed: half elements, full elements, extra stations
-    sig = np.concatenate([np.full(n, 0.5 * ds), np.full(n, ds), chain.station_sigma[K - x_st:]])
-    xi_all = np.concatenate([xi, xi, xi[extra_e]])
-    E_b, Jl_b = se3_exp_left_jacobian(sig[:, None] * xi_all)
-    E_f = E_b[n:2 * n]
-
-    # Frames at element starts (sequential product along the chain).
-    G_start = np.empty((n, 4, 4))
-    g = chain.root
-    for e in range(n):
-        G_start[e] = g
-        g = g @ E_f[e]
-    tab_E = np.concatenate([np.eye(4)[None], E_b])
-    E_st = tab_E[tab]
-    Gs = G_start[se]
-    G = Gs @ E_st
-
-    # Spatial twist of a strain perturbation of element j: Ad_{G_start_j} J_l(sigma xi) sigma S.
-    AdS = adjoint(G_start)  # (n, 6, 6)
-    Xi_full = AdS @ (Jl_b[n:2 * n] @ (ds * _S))  # (n, 6, 4)
-    tab_J = np.concatenate([np.zeros((1, 6, 6)), Jl_b])
-    sig_st = chain.station_sigma
-    Xi_st = AdS[se] @ (tab_J[tab] @ _S) * sig_st[:, None, None]  # (K, 6, 4)
-
-    G_ddot = None
-    V = None
-    if eps_dot is not None:
-        ed = np.asarray(eps_dot, float).reshape(n, 4)
-        per = np.einsum("eic,ec->ei", Xi_full, ed)
-        V = np.concatenate([np.zeros((1, 6)), np.cumsum(per, axis=0)])[se] + np.einsum("kic,kc->ki", Xi_st, ed[se])
-        # Rate of each element's spatial twist (at zero strain acceleration):
-        # d/dt [G_s X G_s^-1] = [V_s^, G_s X G_s^-1] + G_s (E'' E^-1 - (E' E^-1)^2) G_s^-1.
-        rate = ed @ _S.T  # (n, 6)
-        hs = np.concatenate([sig[:n], sig[2 * n:]])
-        A_b = hat(hs[:, None] * np.concatenate([xi, xi[extra_e]]))
-        B_b = hat(hs[:, None] * np.concatenate([rate, rate[extra_e]]))
-        E0b, E1b, E2b = se3_exp_d2(A_b, B_b)
-        E0h, E1h, E2h = E0b[:n], E1b[:n], E2b[:n]
-        E1f = E1h @ E0h + E0h @ E1h
-        E2f = E2h @ E0h + 2.0 * E1h @ E1h + E0h @ E2h
-        zero = np.zeros((1, 4, 4))
-        eye = np.eye(4)[None]
-        E0t = np.concatenate([eye, E0h, E0h @ E0h, E0b[n:]])
-        E1t = np.concatenate([zero, E1h, E1f, E1b[n:]])
-        E2t = np.concatenate([zero, E2h, E2f, E2b[n:]])
-        Einv_t = se3_inv(E0t)
-        W_t = E1t @ Einv_t
-        Y_t = E2t @ Einv_t - W_t @ W_t
-        Gs_inv = se3_inv(G_start)
-        full = slice(1 + n, 1 + 2 * n)
-        Xf = G_start @ W_t[full] @ Gs_inv  # spatial twist rate contributed by each full element
-        Xs = Gs @ W_t[tab] @ Gs_inv[se]
-        Yf = G_start @ Y_t[full] @ Gs_inv
-        Ys = Gs @ Y_t[tab] @ Gs_inv[se]
-        V_start = np.cumsum(np.vstack([np.zeros((1, 6)), vee(Xf)[:-1]]), axis=0)  # (n, 6)
-        Vs_hat = hat(V_start)
-        Pf = Vs_hat @ Xf - Xf @ Vs_hat + Yf  # d/dt of each full element's twist
-        Ps = Vs_hat[se] @ Xs - Xs @ Vs_hat[se] + Ys
-        cum = np.cumsum(np.vstack([np.zeros((1, 4, 4)), Pf[:-1]]), axis=0)  # sum over j < e
-        Vdot_hat = cum[se] + Ps
-        V_hat = hat(V)
-        G_ddot = (Vdot_hat + V_hat @ V_hat) @ G
-    return ChainState(chain=chain, G=G, Xi_full=Xi_full, Xi_own=Xi_st, G_ddot=G_ddot, V=V)
+    e = np.asarray(eps, float).reshape(n, 4)
+    dyn = eps_dot is not None
+    ed = np.asarray(eps_dot, float).reshape(n, 4) if dyn else np.zeros((n, 4))
+    G = np.empty((K, 4, 4))
+    XiO = np.empty((K, 6, 4))
+    V = np.zeros((K, 6))
+    Vd = np.zeros((K, 6))
+    Gdd = np.zeros((K, 4, 4))
+    Gs = np.empty((n, 4, 4))
+    XiF = np.empty((n, 6, 4))
+    chain_kinematics(arr[0], arr[1], arr[2], arr[3], arr[4], arr[5], arr[6], e, ed, dyn, G, Gs, XiF, XiO, V, Vd,
+                     Gdd, np.zeros((n, 6)), np.zeros((n, 6)))
+    return ChainState(chain=chain, G=G, Xi_full=XiF, Xi_own=XiO, G_ddot=Gdd if dyn else None, V=V if dyn else None)
 
 
 def h_vector(G: np.ndarray) -> np.ndarray:

@@ -16,11 +16,14 @@ virtual work (Eq. 8-9) term for term.  Gravity enters as a uniform acceleration
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
 
 from . import kinematics as kin
+from .step.s1_kinematics import (chain_kinematics, generalized as generalized_k, h_of, h_rates as k1_h_rates,
+                                 h_wrench as h_wrench_k, station_twists)
 from .lie import rotation_matrix
 from .model import Case, DistributedLoad, PointLoad, Structure
 
@@ -57,6 +60,12 @@ class Assembly:
     @property
     def free(self) -> bool:
         return self.structure.boundary == "free"
+
+    @cached_property
+    def layout(self):
+        """The flat arrays the compiled stages take (step.s0_layout)."""
+        from .step.s0_layout import build
+        return build(self)
 
     def tip_node(self, member: int = 0) -> int:
         return self.node_offsets[member] + self.chains[member].n_nodes - 1
@@ -133,14 +142,22 @@ def assemble(case: Case) -> Assembly:
 
 @dataclass(frozen=True)
 class Kinematics:
-    """Whole-structure kinematics at one state: nodes stacked over members, resolved in B."""
+    """Whole-structure kinematics at one state: nodes stacked over members, resolved in B.
+    Stations are the nodes, then one per point load (step.s0_layout); XiF/XiO are the Jacobian
+    twists of step.s1_kinematics, from which every J^T and J product below is taken."""
 
     asm: Assembly
-    chains: tuple  # kin.ChainState per member
-    G: np.ndarray  # (Nn, 4, 4)
+    G_st: np.ndarray  # (K, 4, 4) all stations
+    XiF: np.ndarray  # (E, 6, 4)
+    XiO: np.ndarray  # (K, 6, 4)
     h_ddot_rel: np.ndarray | None  # (12 Nn,) J_dot_he eps_dot
     h_dot_rel: np.ndarray | None  # (12 Nn,) J_he eps_dot
-    stations: tuple  # per point load: (G (4,4), J_p (3,n_eps), J_theta (3,n_eps))
+    V: np.ndarray | None = None  # (K, 6) station velocity twists
+    G_ddot_st: np.ndarray | None = None  # (K, 4, 4)
+
+    @property
+    def G(self) -> np.ndarray:
+        return self.G_st[:self.asm.n_nodes]
 
     @property
     def p(self) -> np.ndarray:
@@ -150,32 +167,68 @@ class Kinematics:
     def h(self) -> np.ndarray:
         return kin.h_vector(self.G).reshape(-1)
 
+    @cached_property
+    def chains(self) -> tuple:
+        """kin.ChainState per member (its nodes, then its point-load stations)."""
+        out = []
+        Nn = self.asm.n_nodes
+        for mi, (ch, sl, off) in enumerate(zip(self.asm.chains, self.asm.eps_slices, self.asm.node_offsets)):
+            idx = list(range(off, off + ch.n_nodes)) + [Nn + i for i, (m, _) in enumerate(self.asm.station_of_load)
+                                                        if m == mi]
+            e = slice(sl.start // 4, sl.stop // 4)
+            out.append(kin.ChainState(
+                chain=ch, G=self.G_st[idx], Xi_full=self.XiF[e], Xi_own=self.XiO[idx],
+                G_ddot=None if self.G_ddot_st is None else self.G_ddot_st[idx],
+                V=None if self.V is None else self.V[idx]))
+        return tuple(out)
+
+    @property
+    def stations(self) -> tuple:
+        """Per point load: (G (4,4), J_p (3, n_eps), J_theta (3, n_eps))."""
+        out = []
+        n = self.asm.n_eps
+        for (mi, k) in self.asm.station_of_load:
+            cs, sl = self.chains[mi], self.asm.eps_slices[mi]
+            _, Jt_k, Jp_k = cs.dense(slice(k, k + 1))
+            Jp = np.zeros((3, n))
+            Jt = np.zeros((3, n))
+            Jp[:, sl] = Jp_k[0]
+            Jt[:, sl] = Jt_k[0]
+            out.append((cs.G[k], Jp, Jt))
+        return tuple(out)
+
     def node_slices(self):
         for cs, sl, off in zip(self.chains, self.asm.eps_slices, self.asm.node_offsets):
             yield cs, sl, slice(off, off + cs.chain.n_nodes)
 
     def h_rates(self, eps_rate: np.ndarray, body_twist: np.ndarray | None = None) -> np.ndarray:
         """J_he eps_rate (+ J_hb body_twist, body_twist = (v; omega)) as (12 Nn,), without forming J."""
-        out = np.empty((self.asm.n_nodes, 12))
-        for cs, sl, nodes in self.node_slices():
-            tw = cs.twists(eps_rate[sl], slice(0, cs.chain.n_nodes))
-            if body_twist is not None:
-                tw = tw + np.concatenate([body_twist[3:6], body_twist[0:3]])
-            out[nodes] = kin.h_rates(self.G[nodes], tw)
+        L = self.asm.layout
+        tw = np.empty((self.G_st.shape[0], 6))
+        station_twists(L.el_parent, L.el_end, L.st_el, self.XiF, self.XiO,
+                       np.ascontiguousarray(eps_rate, float).reshape(-1, 4), tw)
+        Nn = self.asm.n_nodes
+        tw = tw[:Nn]
+        if body_twist is not None:
+            tw = tw + np.concatenate([body_twist[3:6], body_twist[0:3]])
+        out = np.empty((Nn, 4, 3))
+        k1_h_rates(self.G, np.ascontiguousarray(tw), out)
         return out.reshape(-1)
 
     def generalized(self, f_h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(J_he^T f_h, J_hb^T f_h) for forces f_h (12 Nn,) conjugate to h: suffix sums of wrenches."""
-        f = f_h.reshape(-1, 12)
-        Q = np.empty(self.asm.n_eps)
-        QB = np.zeros(6)
-        for cs, sl, nodes in self.node_slices():
-            w = kin.h_wrench(self.G[nodes], f[nodes])
-            Q[sl] = cs.generalized(w)
-            tot = w.sum(axis=0)
-            QB[0:3] += tot[3:6]
-            QB[3:6] += tot[0:3]
-        return Q, QB
+        Nn = self.asm.n_nodes
+        w = np.empty((Nn, 6))
+        h_wrench_k(self.G, np.ascontiguousarray(f_h, float).reshape(Nn, 4, 3), w)
+        return self.wrench_generalized(w)
+
+    def wrench_generalized(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(J^T, resultant (force; moment)) of node wrenches w (Nn, 6) (moment; force) about B's origin."""
+        L = self.asm.layout
+        Q = np.empty((self.XiF.shape[0], 4))
+        generalized_k(L.el_child, L.el_mid, L.el_end, self.XiF, self.XiO, np.ascontiguousarray(w), Q)
+        tot = w.sum(axis=0)
+        return Q.reshape(-1), np.concatenate([tot[3:6], tot[0:3]])
 
     def dense_J_h(self) -> np.ndarray:
         """J_he (12 Nn, n_eps) (Eq. 6)."""
@@ -197,34 +250,31 @@ class Kinematics:
 
 
 def kinematics(asm: Assembly, eps: np.ndarray, eps_dot: np.ndarray | None = None) -> Kinematics:
-    Nn, n = asm.n_nodes, asm.n_eps
-    G = np.empty((Nn, 4, 4))
-    hdd = np.zeros((Nn, 12)) if eps_dot is not None else None
-    hd = np.zeros((Nn, 12)) if eps_dot is not None else None
-    states = []
-    for ch, sl, off in zip(asm.chains, asm.eps_slices, asm.node_offsets):
-        cs = kin.evaluate(ch, eps[sl], None if eps_dot is None else eps_dot[sl])
-        nn = ch.n_nodes
-        nodes = slice(off, off + nn)
-        G[nodes] = cs.G[:nn]
-        if eps_dot is not None:
-            hdd[nodes] = kin.h_vector(cs.G_ddot[:nn])
-            hd[nodes] = kin.h_rates(cs.G[:nn], cs.V[:nn])
-        states.append(cs)
-    stations = []
-    for (mi, k) in asm.station_of_load:
-        cs, sl = states[mi], asm.eps_slices[mi]
-        _, Jt_k, Jp_k = cs.dense(slice(k, k + 1))
-        Jp = np.zeros((3, n))
-        Jt = np.zeros((3, n))
-        Jp[:, sl] = Jp_k[0]
-        Jt[:, sl] = Jt_k[0]
-        stations.append((cs.G[k], Jp, Jt))
-    return Kinematics(
-        asm=asm, chains=tuple(states), G=G,
-        h_ddot_rel=None if hdd is None else hdd.reshape(-1),
-        h_dot_rel=None if hd is None else hd.reshape(-1), stations=tuple(stations),
-    )
+    """Kinematics of every station at a strain state (and rate), by the compiled stage s1."""
+    L = asm.layout
+    E = L.el_ds.shape[0]
+    K = L.st_el.shape[0]
+    Nn = asm.n_nodes
+    dyn = eps_dot is not None
+    e = np.ascontiguousarray(eps, float).reshape(E, 4)
+    ed = np.ascontiguousarray(eps_dot, float).reshape(E, 4) if dyn else np.zeros((E, 4))
+    G = np.empty((K, 4, 4))
+    XiO = np.empty((K, 6, 4))
+    V = np.zeros((K, 6))
+    Vd = np.zeros((K, 6))
+    Gdd = np.zeros((K, 4, 4))
+    XiF = np.empty((E, 6, 4))
+    chain_kinematics(L.el_ds, L.el_parent, L.el_end, L.el_member, L.roots, L.st_el, L.st_sigma, e, ed, dyn,
+                     G, np.empty((E, 4, 4)), XiF, XiO, V, Vd, Gdd, np.zeros((E, 6)), np.zeros((E, 6)))
+    hd = hdd = None
+    if dyn:
+        hd = np.empty((Nn, 4, 3))
+        k1_h_rates(G[:Nn], V[:Nn], hd)
+        hdd = np.empty((Nn, 4, 3))
+        h_of(Gdd[:Nn], hdd)
+        hd, hdd = hd.reshape(-1), hdd.reshape(-1)
+    return Kinematics(asm=asm, G_st=G, XiF=XiF, XiO=XiO, h_ddot_rel=hdd, h_dot_rel=hd, V=V if dyn else None,
+                      G_ddot_st=Gdd if dyn else None)
 
 
 def body_jacobian(k: Kinematics) -> np.ndarray:
@@ -309,17 +359,12 @@ def external_loads(asm: Assembly, k: Kinematics, t: float, C_BG: np.ndarray,
 
 def node_loads_generalized(k: Kinematics, F: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Generalized forces (J_pe^T F + J_theta_e^T M, and the resultant (force; moment) about B's
-    origin) of nodal forces F and moments M (Nn, 3), resolved in B."""
-    Nn = k.G.shape[0]
-    f_h = np.zeros((Nn, 4, 3))
-    f_h[:, 0] = F
-    Q, QB = k.generalized(f_h.reshape(-1))
-    if np.any(M):
-        # moments do work on rotations only: delta theta . M, a pure-moment wrench per node
-        for cs, sl, nodes in k.node_slices():
-            Q[sl] += cs.generalized(np.concatenate([M[nodes], np.zeros_like(M[nodes])], axis=1))
-        QB[3:6] += M.sum(axis=0)
-    return Q, QB
+    origin) of nodal forces F and moments M (Nn, 3), resolved in B: one wrench (M + p x F; F) per node."""
+    p = k.p
+    w = np.empty((F.shape[0], 6))
+    w[:, 0:3] = M + kin.cross(p, F)
+    w[:, 3:6] = F
+    return k.wrench_generalized(w)
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ advances time: integrators and solvers pass state in and out.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -98,6 +99,16 @@ class BeamSystem:
     def nu(self) -> int:
         """First-order unknowns: body velocities, then inflow states."""
         return self.n_body + self.n_inflow
+
+    @cached_property
+    def _arrays(self):
+        return _system_arrays(self)
+
+    @cached_property
+    def workspace(self):
+        """The compiled step's workspace (step.s4_residual.Work), allocated once per system."""
+        from .step.s4_residual import allocate
+        return allocate(self.asm.layout, self.nq, self.n_body)
 
     def stack(self, qpart, body, inflow) -> np.ndarray:
         parts = [qpart]
@@ -235,3 +246,62 @@ class BeamSystem:
         Mhd = (self.asm.M_h @ hd).reshape(-1, 4, 3)
         # the position rows of M h_dot carry m v_cg per node; their sum is the momentum
         return pose.C_GB @ Mhd[:, 0].sum(axis=0)
+
+
+def _system_arrays(system: "BeamSystem"):
+    """(Layout, step.s4_residual.System, the case-load part of Inputs) of a system without aerodynamics."""
+    from .step.s4_residual import System
+    asm = system.asm
+    L = asm.layout
+    modal = system.T is not None
+    T = np.ascontiguousarray(system.T, float) if modal else np.zeros((1, 1))
+    Sy = System(T=T, modal=modal, base=np.ascontiguousarray(system.base, float).reshape(-1, 4),
+                K_q=np.ascontiguousarray(system.K_q, float), C_q=np.ascontiguousarray(system.C_q, float),
+                n_body=system.n_body, gravity=np.asarray(asm.structure.gravity, float))
+    Nn = asm.n_nodes
+    pls = asm.point_loads
+    dls = asm.distributed_loads
+    loads = dict(
+        pl_station=np.array([Nn + i for i in range(len(pls))], np.int64),
+        pl_force=np.array([pl.force for pl in pls], float).reshape(-1, 3),
+        pl_moment=np.array([pl.moment for pl in pls], float).reshape(-1, 3),
+        pl_follower=np.array([pl.follower for pl in pls], np.bool_),
+        dl_weight=np.array(asm.dist_weights, float).reshape(len(dls), Nn),
+        dl_force=np.array([dl.force for dl in dls], float).reshape(-1, 3),
+        dl_moment=np.array([dl.moment for dl in dls], float).reshape(-1, 3),
+        dl_follower=np.array([dl.follower for dl in dls], np.bool_),
+    )
+    return L, Sy, loads
+
+
+def step_inputs_arrays(system: "BeamSystem", t: float, inputs: dict | None):
+    """step.s4_residual.Inputs at time t: the case's load factors f(t) and the loads commanded at run time."""
+    from .step.s4_residual import Inputs
+    L, Sy, loads = system._arrays
+    asm = system.asm
+    applied = None if inputs is None else inputs.get("applied_loads")
+    n_ap = len(applied) if applied else 0
+    ap_node = np.zeros((n_ap, 2), np.int64)
+    ap_w = np.zeros((n_ap, 2))
+    ap_f = np.zeros((n_ap, 3))
+    ap_m = np.zeros((n_ap, 3))
+    ap_fo = np.zeros(n_ap, np.bool_)
+    for i, ld in enumerate(applied or ()):
+        # shared between the two nodes around s with h's linear weights (structure.applied_node_loads)
+        ch = asm.chains[ld.member]
+        half = 0.5 * ch.ds
+        x = min(max(ld.s / half, 0.0), ch.n_nodes - 1.0)
+        a = min(int(np.floor(x)), ch.n_nodes - 2)
+        wb = x - a
+        off = asm.node_offsets[ld.member]
+        ap_node[i] = (off + a, off + a + 1)
+        ap_w[i] = (1.0 - wb, wb)
+        ap_f[i] = ld.force
+        ap_m[i] = ld.moment
+        ap_fo[i] = ld.follower
+    return Inputs(
+        pl_station=loads["pl_station"], pl_force=loads["pl_force"], pl_moment=loads["pl_moment"],
+        pl_follower=loads["pl_follower"], pl_factor=np.array([pl.time(t) for pl in asm.point_loads], float),
+        dl_weight=loads["dl_weight"], dl_force=loads["dl_force"], dl_moment=loads["dl_moment"],
+        dl_follower=loads["dl_follower"], dl_factor=np.array([dl.time(t) for dl in asm.distributed_loads], float),
+        ap_node=ap_node, ap_weight=ap_w, ap_force=ap_f, ap_moment=ap_m, ap_follower=ap_fo)

@@ -119,7 +119,10 @@ def initial_state(system: BeamSystem, q0, qd0, u0, pose: Pose, t0: float = 0.0) 
 
 def step(system: BeamSystem, s: State, dt: float, params: AlphaParams,
          inputs: dict | None = None) -> tuple[State, StepInfo]:
-    """Advance one step; `inputs` (held over the step) are passed to the system's evaluation."""
+    """Advance one step; `inputs` (held over the step) are passed to the system's evaluation.
+    A structure without aerodynamics steps in compiled code (step.s5_newton), entered once."""
+    if type(system) is BeamSystem and system.aero is None:
+        return _step_compiled(system, s, dt, params, inputs)
     am, af, g, b = params.coefficients
     h = dt
     nq = system.nq
@@ -172,3 +175,55 @@ def step(system: BeamSystem, s: State, dt: float, params: AlphaParams,
             lu = None  # a stale matrix is slowing the iteration: refresh it at the next iterate
         x = x + dx
     raise ConvergenceError(s.index + 1, t1, res, params.max_iterations)
+
+
+class _CompiledTangent:
+    """S^-1 of the compiled step and its [valid, age, h]: a cache that only sets the convergence rate."""
+    __slots__ = ("Sinv", "state")
+
+    def __init__(self, n: int):
+        self.Sinv = np.zeros((n, n))
+        self.state = np.zeros(3)
+
+
+def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams, inputs):
+    from ..step import s5_newton
+    from ..system import Evaluation, step_inputs_arrays
+    from .. import structure as stc
+
+    L, Sy, _ = system._arrays
+    W = system.workspace
+    nq, nu = system.nq, system.nu
+    n = nq + nu
+    t1 = s.t + dt
+    X = step_inputs_arrays(system, t1, inputs)
+    tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _CompiledTangent(n)
+    has_prev = s.x_prev is not None
+    x_prev = s.x_prev if has_prev else np.zeros(n)
+    out_x = np.empty(n)
+    q1, qd1, a1 = np.empty(nq), np.empty(nq), np.empty(nq)
+    u1, au1 = np.empty(nu), np.empty(nu)
+    z1, P1 = np.empty(4), np.empty(3)
+    status, it, res = s5_newton.step(
+        L, Sy, X, W, t1, dt, np.array(params.coefficients), params.max_iterations, params.tolerance,
+        params.tangent_refresh_iterations, float(params.tangent_max_age),
+        np.ascontiguousarray(s.q, float), np.ascontiguousarray(s.qd, float), np.ascontiguousarray(s.qdd, float),
+        np.ascontiguousarray(s.a, float), np.ascontiguousarray(s.u, float), np.ascontiguousarray(s.u_dot, float),
+        np.ascontiguousarray(s.a_u, float), np.asarray(s.pose.zeta, float), np.asarray(s.pose.P_B, float),
+        np.ascontiguousarray(x_prev, float), has_prev, tan.Sinv, tan.state,
+        out_x, q1, qd1, a1, u1, au1, z1, P1)
+    if status != s5_newton.CONVERGED:
+        raise ConvergenceError(s.index + 1, t1, res, it)
+    pose1 = Pose(zeta=z1, P_B=P1) if system.n_body else s.pose
+    new = State(t=t1, q=q1, qd=qd1, qdd=out_x[:nq].copy(), a=a1, u=u1, u_dot=out_x[nq:].copy(), a_u=au1,
+                pose=pose1, index=s.index + 1, tangent=tan if tan.state[0] > 0 else None,
+                x_prev=np.concatenate([s.qdd, s.u_dot]))
+    Nn = system.asm.n_nodes
+    kin = stc.Kinematics(asm=system.asm, G_st=W.G.copy(), XiF=W.XiF.copy(), XiO=W.XiO.copy(),
+                         h_ddot_rel=W.acc0.reshape(-1).copy() if not system.n_body else None,
+                         h_dot_rel=W.hd.reshape(-1).copy(), V=W.V.copy(), G_ddot_st=W.Gdd.copy())
+    C_BG = pose1.C_GB.T
+    ev = Evaluation(system=system, f=W.f.copy(), kin=kin, eps=W.eps.reshape(-1).copy(),
+                    eps_dot=W.eps_dot.reshape(-1).copy(), force_scale=float(W.scal[0]),
+                    h_acc0=W.acc0.reshape(-1).copy(), beta=u1[:system.n_body], C_BG=C_BG, t=t1)
+    return new, StepInfo(iterations=int(it), residual=float(res), evaluation=ev)

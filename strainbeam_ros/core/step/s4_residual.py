@@ -1,0 +1,270 @@
+"""Stage 4 of a step: the equations of motion r(x) = M x + f and their iteration matrix (Eq. 10, 17, 21-23).
+
+One code path for the finite-element and the modal solution: eps = eps_base + T q (T = I, q = eps,
+or T = Phi, q = eta, Eq. 18) and every generalized quantity is projected with T^T (Eq. 22-23).
+`evaluate` runs stages 1-2 at a state and leaves f (the residual at zero accelerations) in the
+workspace; `mass_times` applies the generalized mass [T^T J_he^T; J_hb^T] M_h (J_he T x_q + J_hb x_B)
+without forming J; `iteration_matrix` forms M + g'C + b'K by columns of `mass_times`.
+x = (q_ddot, beta_dot); beta = (v_B, omega_B) in B for a free structure (Eq. 17).
+"""
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from . import s1_kinematics as k1
+from . import s2_loads as k2
+
+System = namedtuple("System", [
+    "T",        # (n_eps, nq) modal basis; unused when modal is False
+    "modal",    # bool
+    "base",     # (E, 4) strains at q = 0
+    "K_q",      # (nq, nq) T^T K T
+    "C_q",      # (nq, nq)
+    "n_body",   # 0 (clamped) or 6 (free, Eq. 17)
+    "gravity",  # (3,) in G
+])
+
+Inputs = namedtuple("Inputs", [
+    "pl_station", "pl_force", "pl_moment", "pl_follower", "pl_factor",   # point loads (case)
+    "dl_weight", "dl_force", "dl_moment", "dl_follower", "dl_factor",    # distributed loads (case)
+    "ap_node", "ap_weight", "ap_force", "ap_moment", "ap_follower",      # loads commanded at run time
+])
+
+Work = namedtuple("Work", [
+    "eps", "eps_dot",                              # (E, 4)
+    "G", "XiO", "V", "Vd", "Gdd",                  # stations
+    "Gs", "XiF", "Vstart", "Vdstart",              # elements
+    "hd", "acc0",                                  # (Nn, 4, 3) h_dot (relative to B), h accelerations at x = 0
+    "f",                                           # (nq + n_body,) residual at zero accelerations
+    "tw", "ha", "fh", "wr", "Qe", "Fn", "Mn",      # scratch
+    "scal",                                        # (4,): force scale, ...
+])
+
+
+def allocate(L, nq: int, n_body: int) -> Work:
+    E = L.el_ds.shape[0]
+    K = L.st_el.shape[0]
+    Nn = L.n_nodes
+    z = np.zeros
+    return Work(eps=z((E, 4)), eps_dot=z((E, 4)), G=z((K, 4, 4)), XiO=z((K, 6, 4)), V=z((K, 6)), Vd=z((K, 6)),
+                Gdd=z((K, 4, 4)), Gs=z((E, 4, 4)), XiF=z((E, 6, 4)), Vstart=z((E, 6)), Vdstart=z((E, 6)),
+                hd=z((Nn, 4, 3)), acc0=z((Nn, 4, 3)), f=z(nq + n_body), tw=z((K, 6)), ha=z((Nn, 4, 3)),
+                fh=z((Nn, 4, 3)), wr=z((Nn, 6)), Qe=z((E, 4)), Fn=z((Nn, 3)), Mn=z((Nn, 3)), scal=z(4))
+
+
+@njit(cache=True)
+def strains(Sy, q, out):
+    """Update out (E,4) = eps_base + T q (or T q alone when `Sy.base` is not wanted: see rates)."""
+    flat = out.reshape(-1)
+    base = Sy.base.reshape(-1)
+    if Sy.modal:
+        for i in range(flat.shape[0]):
+            s = base[i]
+            for j in range(q.shape[0]):
+                s += Sy.T[i, j] * q[j]
+            flat[i] = s
+    else:
+        for i in range(flat.shape[0]):
+            flat[i] = base[i] + q[i]
+
+
+@njit(cache=True)
+def rates(Sy, qd, out):
+    """Update out (E,4) = T qd."""
+    flat = out.reshape(-1)
+    if Sy.modal:
+        for i in range(flat.shape[0]):
+            s = 0.0
+            for j in range(qd.shape[0]):
+                s += Sy.T[i, j] * qd[j]
+            flat[i] = s
+    else:
+        for i in range(flat.shape[0]):
+            flat[i] = qd[i]
+
+
+@njit(cache=True)
+def project(Sy, Qe, out):
+    """Update out[:nq] = T^T Qe."""
+    flat = Qe.reshape(-1)
+    if Sy.modal:
+        for j in range(Sy.T.shape[1]):
+            s = 0.0
+            for i in range(flat.shape[0]):
+                s += Sy.T[i, j] * flat[i]
+            out[j] = s
+    else:
+        for i in range(flat.shape[0]):
+            out[i] = flat[i]
+
+
+@njit(cache=True)
+def _cross(a, b, out):
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@njit(cache=True)
+def evaluate(L, Sy, X, W, q, qd, beta, C_BG, dynamic, load_scale):
+    """Update the workspace W at a state: kinematics, h_dot, the h accelerations at zero x (J_dot eps_dot
+    and the frame-rate terms of B's motion), and f = [T^T (J^T M_h (a0 - g) + K (eps - eps0) + C eps_dot
+    - R_F); J_hb^T M_h (a0 - g) - R_B] (Eq. 8-12, 17).  Returns the force scale |K (eps - eps0)| +
+    |R_F| + |R_B| (projected) the residual is measured against."""
+    Nn = L.n_nodes
+    nq = q.shape[0]
+    strains(Sy, q, W.eps)
+    if dynamic:
+        rates(Sy, qd, W.eps_dot)
+    else:
+        W.eps_dot[:] = 0.0
+    k1.chain_kinematics(L.el_ds, L.el_parent, L.el_end, L.el_member, L.roots, L.st_el, L.st_sigma, W.eps,
+                        W.eps_dot, dynamic, W.G, W.Gs, W.XiF, W.XiO, W.V, W.Vd, W.Gdd, W.Vstart, W.Vdstart)
+    G = W.G[:Nn]
+    if dynamic:
+        k1.h_rates(G, W.V[:Nn], W.hd)
+        k1.h_of(W.Gdd[:Nn], W.acc0)
+    else:
+        W.hd[:] = 0.0
+        W.acc0[:] = 0.0
+    free = Sy.n_body > 0
+    if dynamic and free:
+        # omega x (omega x h) + 2 omega x h_dot on every h component, omega x v_B on positions (Eq. 9)
+        w = beta[3:6]
+        h = np.empty(3)
+        t1 = np.empty(3)
+        t2 = np.empty(3)
+        for k in range(Nn):
+            for r in range(4):
+                if r == 0:
+                    for i in range(3):
+                        h[i] = G[k, i, 3]
+                else:
+                    for i in range(3):
+                        h[i] = G[k, i, r - 1]
+                _cross(w, h, t1)
+                _cross(w, t1, t2)
+                _cross(w, W.hd[k, r], t1)
+                for i in range(3):
+                    W.acc0[k, r, i] += t2[i] + 2.0 * t1[i]
+            _cross(w, beta[0:3], t1)
+            for i in range(3):
+                W.acc0[k, 0, i] += t1[i]
+    # inertial and gravity forces on h
+    gB = np.empty(3)
+    for i in range(3):
+        gB[i] = load_scale * (C_BG[i, 0] * Sy.gravity[0] + C_BG[i, 1] * Sy.gravity[1] + C_BG[i, 2] * Sy.gravity[2])
+    W.ha[:] = W.acc0
+    for k in range(Nn):
+        for i in range(3):
+            W.ha[k, 0, i] -= gB[i]
+    k2.mass_apply(L.seg_a, L.seg_b, L.seg_w, L.seg_H, W.ha, W.fh)
+    k1.h_wrench(G, W.fh, W.wr)
+    k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, W.wr, W.Qe)
+    QB = np.zeros(6)
+    for k in range(Nn):
+        for i in range(3):
+            QB[i] += W.wr[k, 3 + i]
+            QB[3 + i] += W.wr[k, i]
+    # external loads: generalized R_F (E,4) and resultant R_B (force; moment) about B's origin (Eq. 12)
+    RF = np.zeros((W.Qe.shape[0], 4))
+    RB = np.zeros(6)
+    fac = X.pl_factor * load_scale
+    k2.point_loads(L.el_parent, L.st_el, W.G, W.XiF, W.XiO, C_BG, X.pl_station, X.pl_force, X.pl_moment,
+                   X.pl_follower, fac, RF, RB)
+    W.Fn[:] = 0.0
+    W.Mn[:] = 0.0
+    k2.distributed(L.seg_a, L.seg_b, L.seg_w, G, C_BG, X.dl_weight, X.dl_force, X.dl_moment, X.dl_follower,
+                   X.dl_factor * load_scale, W.Fn, W.Mn)
+    if X.ap_node.shape[0]:
+        Fa = np.zeros((Nn, 3))
+        Ma = np.zeros((Nn, 3))
+        k2.applied(G, C_BG, X.ap_node, X.ap_weight, X.ap_force, X.ap_moment, X.ap_follower, Fa, Ma)
+        W.Fn[:] += load_scale * Fa
+        W.Mn[:] += load_scale * Ma
+    wr = np.empty((Nn, 6))
+    k2.node_wrench(G, W.Fn, W.Mn, wr, RB)
+    Qx = np.empty_like(RF)
+    k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Qx)
+    RF += Qx
+    # elastic forces and the residual at zero accelerations
+    el = np.empty_like(RF)
+    k2.elastic(L.K_el, L.damping, W.eps, L.eps0, W.eps_dot, dynamic, el)
+    tot = W.Qe + el - RF
+    project(Sy, tot, W.f)
+    for i in range(Sy.n_body):
+        W.f[nq + i] = QB[i] - RB[i]
+    # the residual's yardstick: the elastic and external forces in balance
+    k2.elastic(L.K_el, L.damping, W.eps, L.eps0, W.eps_dot, False, el)
+    tmp = np.empty(nq)
+    project(Sy, el, tmp)
+    scale = np.sqrt(np.sum(tmp * tmp))
+    project(Sy, RF, tmp)
+    scale += np.sqrt(np.sum(tmp * tmp)) + np.sqrt(np.sum(RB * RB))
+    W.scal[0] = scale
+    return scale
+
+
+@njit(cache=True)
+def mass_times(L, Sy, W, x, out):
+    """Update out (nq + n_body,) = generalized mass times x = (q_ddot, beta_dot) (Eq. 11, 22), matrix-free:
+    twist prefix sums for J_he T x_q (+ J_hb x_B), M_h, wrench suffix sums for the transposes."""
+    Nn = L.n_nodes
+    nq = out.shape[0] - Sy.n_body
+    r = np.empty_like(W.eps)
+    rates(Sy, x[:nq], r)
+    k1.station_twists(L.el_parent, L.el_end, L.st_el, W.XiF, W.XiO, r, W.tw)
+    if Sy.n_body:
+        for k in range(Nn):
+            for i in range(3):
+                W.tw[k, i] += x[nq + 3 + i]
+                W.tw[k, 3 + i] += x[nq + i]
+    G = W.G[:Nn]
+    ha = np.empty((Nn, 4, 3))
+    k1.h_rates(G, W.tw[:Nn], ha)
+    fh = np.empty((Nn, 4, 3))
+    k2.mass_apply(L.seg_a, L.seg_b, L.seg_w, L.seg_H, ha, fh)
+    wr = np.empty((Nn, 6))
+    k1.h_wrench(G, fh, wr)
+    Q = np.empty_like(W.eps)
+    k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Q)
+    project(Sy, Q, out)
+    for i in range(Sy.n_body):
+        out[nq + i] = 0.0
+    for k in range(Nn):
+        for i in range(min(Sy.n_body, 3)):
+            out[nq + i] += wr[k, 3 + i]
+            out[nq + 3 + i] += wr[k, i]
+
+
+@njit(cache=True)
+def mass_matrix(L, Sy, W, out):
+    """Update out (n, n) = the generalized mass by columns of mass_times (exactly the residual's)."""
+    n = out.shape[0]
+    e = np.zeros(n)
+    col = np.empty(n)
+    for j in range(n):
+        e[j] = 1.0
+        mass_times(L, Sy, W, e, col)
+        e[j] = 0.0
+        for i in range(n):
+            out[i, j] = col[i]
+    for i in range(n):
+        for j in range(i + 1, n):
+            s = 0.5 * (out[i, j] + out[j, i])
+            out[i, j] = s
+            out[j, i] = s
+
+
+@njit(cache=True)
+def iteration_matrix(L, Sy, W, gp, bp, out):
+    """Update out = M + g' C + b' K (the structural d r / d x of the sub-iterations, generalized-alpha
+    with dq/dx = b', dq_dot/dx = g'); the derivatives of M and of the loads are left out."""
+    mass_matrix(L, Sy, W, out)
+    nq = Sy.K_q.shape[0]
+    for i in range(nq):
+        for j in range(nq):
+            out[i, j] += gp * Sy.C_q[i, j] + bp * Sy.K_q[i, j]

@@ -1,0 +1,122 @@
+"""Stage 5 of a step: generalized-alpha predictor, Newton sub-iterations, update (compiled).
+
+The scheme of integrators/generalized_alpha.py (Chung & Hulbert 1993, Arnold & Bruls 2007 form),
+entered once per step: predictor (linear extrapolation of the last two steps' accelerations) ->
+{ q, q_dot, beta from x by the recursion -> pose (rigid_body.advance_pose) -> s4_residual.evaluate
+(stages 1-2) -> r = M x + f -> iteration matrix if stale -> dx = -S^-1 r -> convergence } ->
+accept the last evaluated iterate.  Modified Newton: S = M + g'C + b'K is formed at a predictor
+and reused over following steps (it sets the convergence rate, never the converged solution).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..rigid_body import advance_pose, quat_to_matrix
+from . import s4_residual as k4
+
+# status codes
+CONVERGED, NOT_CONVERGED, NOT_FINITE = 0, 1, 2
+
+
+@njit(cache=True)
+def step(L, Sy, X, W, t1, h, coeffs, max_it, tol, refresh_it, tangent_max_age,
+         q, qd, qdd, a, u, u_dot, a_u, zeta, P_B, x_prev, has_prev,
+         Sinv, tangent_state, out_x, out_q, out_qd, out_a, out_u, out_au, out_zeta, out_P):
+    """Advance one step of size h to t1.  tangent_state = [valid, age, h of the stored S^-1]; updated.
+    Writes the accepted accelerations x = (q_ddot, u_dot), q, q_dot, a, u, a_u, pose into out_*.
+    Returns (status, iterations, relative residual)."""
+    am, af, g, b = coeffs[0], coeffs[1], coeffs[2], coeffs[3]
+    nq = q.shape[0]
+    nu = u.shape[0]
+    n = nq + nu
+    x = np.empty(n)
+    for i in range(nq):
+        x[i] = qdd[i]
+    for i in range(nu):
+        x[nq + i] = u_dot[i]
+    if has_prev:
+        for i in range(n):
+            x[i] = 2.0 * x[i] - x_prev[i]
+    gp = h * g * (1 - af) / (1 - am)
+    bp = h * h * b * (1 - af) / (1 - am)
+    reuse = tangent_state[0] > 0 and tangent_state[1] < tangent_max_age and tangent_state[2] == h
+    stale = not reuse
+    age = tangent_state[1] + 1 if reuse else 0.0
+    fresh = False
+    q1 = np.empty(nq)
+    qd1 = np.empty(nq)
+    a1 = np.empty(nq)
+    u1 = np.empty(nu)
+    au1 = np.empty(nu)
+    r = np.empty(n)
+    dx = np.empty(n)
+    S = np.empty((n, n))
+    scale_f = 1e-300
+    res = np.inf
+    zeta1 = zeta.copy()
+    P1 = P_B.copy()
+    for it in range(1, max_it + 1):
+        for i in range(nq):
+            a1[i] = ((1 - af) * x[i] + af * qdd[i] - am * a[i]) / (1 - am)
+            q1[i] = q[i] + h * qd[i] + h * h * ((0.5 - b) * a[i] + b * a1[i])
+            qd1[i] = qd[i] + h * ((1 - g) * a[i] + g * a1[i])
+        for i in range(nu):
+            au1[i] = ((1 - af) * x[nq + i] + af * u_dot[i] - am * a_u[i]) / (1 - am)
+            u1[i] = u[i] + h * ((1 - g) * a_u[i] + g * au1[i])
+        if Sy.n_body:
+            zeta1, P1 = advance_pose(zeta, P_B, u[0:6], u1[0:6], h)
+        C_BG = quat_to_matrix(zeta1).T.copy()
+        fscale = k4.evaluate(L, Sy, X, W, q1, qd1, u1[0:Sy.n_body], C_BG, True, 1.0)
+        k4.mass_times(L, Sy, W, x, r)
+        nr = 0.0
+        nf = 0.0
+        for i in range(n):
+            nr += r[i] * r[i]
+            r[i] += W.f[i]
+            nf += W.f[i] * W.f[i]
+        if it == 1:
+            scale_f = max(np.sqrt(nr), np.sqrt(nf), fscale, 1e-300)
+        if stale:
+            k4.iteration_matrix(L, Sy, W, gp, bp, S)
+            Sinv[:, :] = np.linalg.inv(S)
+            stale = False
+            fresh = True
+            age = 0.0
+        rn = 0.0
+        dn = 0.0
+        xn = 0.0
+        for i in range(n):
+            s = 0.0
+            for j in range(n):
+                s -= Sinv[i, j] * r[j]
+            dx[i] = s
+            rn += r[i] * r[i]
+            dn += s * s
+            xn += (x[i] + s) * (x[i] + s)
+        res = np.sqrt(rn) / scale_f
+        dxn = np.sqrt(dn) / max(np.sqrt(xn), 1e-12)
+        if not (np.isfinite(res) and np.isfinite(dxn)):
+            tangent_state[0] = 0.0
+            return NOT_FINITE, it, res
+        if dxn < tol or res < tol:
+            for i in range(n):
+                out_x[i] = x[i]
+            out_q[:] = q1
+            out_qd[:] = qd1
+            out_a[:] = a1
+            out_u[:] = u1
+            out_au[:] = au1
+            out_zeta[:] = zeta1
+            out_P[:] = P1
+            keep = it <= refresh_it
+            tangent_state[0] = 1.0 if keep else 0.0
+            tangent_state[1] = age
+            tangent_state[2] = h
+            return CONVERGED, it, res
+        if it == refresh_it and not fresh and age > 0:
+            stale = True  # a stale matrix is slowing the iteration: refresh it at the next iterate
+        for i in range(n):
+            x[i] += dx[i]
+    tangent_state[0] = 0.0
+    return NOT_CONVERGED, max_it, res
