@@ -35,17 +35,55 @@ def test_twist_and_extension():
     np.testing.assert_allclose(st.R[-1][:, 1], [0, np.cos(ang), np.sin(ang)], atol=1e-13)
 
 
+def _van_loan(A, B, order):
+    """Oracle: exp(A) and the first/second derivative of exp(A + tB) at t = 0 from the block-triangular
+    (Van Loan) identity, by scipy's expm of the 8x8 / 12x12 block matrix."""
+    import scipy.linalg as sla
+    if order == 1:
+        big = np.zeros((8, 8))
+        big[0:4, 0:4] = big[4:8, 4:8] = A
+        big[0:4, 4:8] = B
+        E = sla.expm(big)
+        return E[0:4, 0:4], E[0:4, 4:8]
+    big = np.zeros((12, 12))
+    for i in range(3):
+        big[4 * i:4 * i + 4, 4 * i:4 * i + 4] = A
+    big[0:4, 4:8] = big[4:8, 8:12] = B
+    E = sla.expm(big)
+    return E[0:4, 0:4], E[0:4, 4:8], 2.0 * E[0:4, 8:12]
+
+
 def test_closed_form_exp_and_left_jacobian_match_block_exponential():
+    from strainbeam_ros.core.step import se3
     rng = np.random.default_rng(3)
+    E = np.empty((4, 4))
+    J = np.empty((6, 6))
     for scale in (1e-5, 3e-3, 0.4, 2.5):
-        x = rng.normal(size=(6, 6)) * scale
-        E, J = lie.se3_exp_left_jacobian(x)
-        np.testing.assert_allclose(E, lie.expm_batched(lie.hat(x)), atol=1e-13)
-        for c in range(6):
-            dx = np.zeros((6, 6))
-            dx[:, c] = 1.0
-            _, dE = lie.se3_exp_d1(lie.hat(x), lie.hat(dx))
-            np.testing.assert_allclose(lie.vee(dE @ lie.se3_inv(E)), J[:, :, c], atol=1e-12)
+        for _ in range(4):
+            x = rng.normal(size=6) * scale
+            se3.exp_left_jacobian(x, E, J, np.empty((10, 3, 3)))
+            np.testing.assert_allclose(E, _van_loan(lie.hat(x), np.zeros((4, 4)), 1)[0], atol=1e-13)
+            for c in range(6):
+                dx = np.zeros(6)
+                dx[c] = 1.0
+                _, dE = _van_loan(lie.hat(x), lie.hat(dx), 1)
+                np.testing.assert_allclose(lie.vee(dE @ lie.se3_inv(E)), J[:, c], atol=1e-12)
+
+
+def test_twist_rate_recursion_matches_second_derivative_of_the_exponential():
+    """D(J_l(x) y)[y] = (E'' E^-1 - (E' E^-1)^2)^vee for E(t) = exp((x + t y)^): the J_dot eps_dot term."""
+    from strainbeam_ros.core.step import se3
+    rng = np.random.default_rng(5)
+    f = np.empty(6)
+    for scale in (1e-4, 0.05, 0.8, 2.0):
+        for _ in range(4):
+            x = rng.normal(size=6) * scale
+            y = rng.normal(size=6) * 0.3
+            se3.jl_rate(x, y, f)
+            E0, E1, E2 = _van_loan(lie.hat(x), lie.hat(y), 2)
+            W = E1 @ lie.se3_inv(E0)
+            ref = lie.vee(E2 @ lie.se3_inv(E0) - W @ W)
+            np.testing.assert_allclose(f, ref, rtol=1e-10, atol=1e-13 * max(1.0, np.abs(ref).max()))
 
 
 @pytest.fixture
