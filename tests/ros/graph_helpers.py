@@ -1,16 +1,28 @@
-"""What the DDS tests share: a domain per graph, the isolated environment, node processes."""
+"""What the DDS tests share: a domain per graph, the isolated environment, node processes.
+
+Every DDS test takes its ROS_DOMAIN_ID from `domain()`."""
 import itertools
 import os
 import subprocess
 import sys
 import time
 
+FIRST, COUNT = 20, 200  # domains 20..219
 _count = itertools.count()
+_used: set[int] = set()
 
 
 def domain() -> int:
-    """A ROS_DOMAIN_ID in 20..219 for one graph; consecutive calls in a process differ."""
-    return 20 + (os.getpid() * 7 + next(_count) * 37 + int(time.time() * 1000)) % 200
+    """A ROS_DOMAIN_ID in 20..219 for one graph.  Concurrent test processes start at different places
+    (pid and clock); within a process no domain is handed out twice until all 200 have been."""
+    if len(_used) >= COUNT:
+        _used.clear()
+    base = os.getpid() * 7 + int(time.time() * 1000)
+    while True:
+        d = FIRST + (base + next(_count) * 37) % COUNT
+        if d not in _used:
+            _used.add(d)
+            return d
 
 
 def env(dom: int) -> dict:

@@ -8,11 +8,11 @@ import time
 
 import pytest
 
-from test_solver_node_dds import _domain
+from graph_helpers import domain as graph_domain
 
 
 def _launch(*args):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(graph_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.Popen([sys.executable, "-m", "strainbeam_ros.cli", "launch", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
@@ -22,6 +22,16 @@ def _alive(pid):
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
+    return True
+
+
+def _all_gone(pids, timeout=10.0):
+    """True once none of `pids` exists (a stopped child may take a moment to be reaped), False after timeout."""
+    t_end = time.monotonic() + timeout
+    while any(_alive(pid) for pid in pids):
+        if time.monotonic() > t_end:
+            return False
+        time.sleep(0.02)  # polling the process table: a wait on the condition, not a fixed delay
     return True
 
 
@@ -55,8 +65,7 @@ def _check_graph_then_sigterm(p):
     assert _alive(child)
     p.send_signal(signal.SIGTERM)
     assert p.wait(timeout=30) == 0, p.stdout.read()
-    time.sleep(0.2)
-    assert not _alive(child)
+    assert _all_gone([child])
 
 
 def test_a_bad_case_fails_before_any_process_starts():
@@ -74,5 +83,4 @@ def test_an_unwritable_record_folder_stops_the_run(tmp_path):
     assert "recorder exited with code" in out and "stopping the run" in out
     pids = [int(x) for x in re.findall(r"pid (\d+)", out)]
     assert len(pids) == 2  # recorder and solver
-    time.sleep(0.2)
-    assert not any(_alive(pid) for pid in pids)
+    assert _all_gone(pids)

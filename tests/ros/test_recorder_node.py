@@ -144,7 +144,6 @@ def test_after_sigkill_repair_loses_less_than_max_chunk_duration(tmp_path):
     assert fixed.finalized
     got = list(bag.read_messages(tmp_path / "fixed"))
     _check_log_time_is_the_stamp(got)
-    last = STEPS * STEP_NS
     kept = max(m.log_time_ns for m in got)
     assert last - kept <= bound_ns  # lost: only the open chunk, which spans less than the bound
     for topic in STEPPED:

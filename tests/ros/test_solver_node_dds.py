@@ -5,19 +5,17 @@ import sys
 import time
 
 import numpy as np
-import pytest
 
-rclpy = pytest.importorskip("rclpy")
+from graph_helpers import domain as graph_domain
+from ros_required import require_ros
+
+rclpy = require_ros()
 from geometry_msgs.msg import PoseArray  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
 from strainbeam_ros.core import solvers  # noqa: E402
 from strainbeam_ros.ros import frames  # noqa: E402
-
-
-def _domain():
-    return 20 + (os.getpid() + int(time.time() * 1000)) % 200
 
 
 def _spawn(domain, *params):
@@ -40,7 +38,7 @@ def spin_until_exit(ex, proc, timeout=60.0):
 
 
 def test_every_step_arrives_with_the_core_values():
-    domain = _domain()
+    domain = graph_domain()
     steps = 20
     proc = _spawn(domain, "case:=cantilever_1m", f"duration:={steps * 1e-3}", "wait_for_subscribers:=1")
     ctx = rclpy.Context()
@@ -59,6 +57,13 @@ def test_every_step_arrives_with_the_core_values():
     # the start state (published once a subscriber is there) and every step after it
     assert stamps[-(steps + 1):] == [k * 1_000_000 for k in range(steps + 1)]
     assert all(m.header.frame_id == "world" for m in got)
+    # an independent value: the start state is the undeformed 1 m cantilever along the right wing,
+    # REP-103 -y, every node frame aligned with the world's (20 elements, 41 nodes)
+    start = got[-(steps + 1)]
+    np.testing.assert_allclose([[p.position.x, p.position.y, p.position.z] for p in start.poses],
+                               [[0.0, -k / 40, 0.0] for k in range(41)], atol=1e-12)
+    assert all((p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w) == (0.0, 0.0, 0.0, 1.0)
+               for p in start.poses)
     # the same numbers as the core, converted to REP-103
     case = load_case(resolve_case_path("cantilever_1m"))
     system, _, _ = solvers.build_system(case)
@@ -73,7 +78,7 @@ def test_a_ros_parameter_file_overrides_the_defaults(tmp_path):
     params = tmp_path / "solver.yaml"
     params.write_text("strainbeam_solver:\n  ros__parameters:\n    case: cantilever_1m\n    duration: 0.003\n"
                       "    overrides: ['structure.elements=4']\n    wait_for_subscribers: 1\n")
-    domain = _domain()
+    domain = graph_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     proc = subprocess.Popen([sys.executable, "-m", "strainbeam_ros.ros.solver_node", "--ros-args", "--params-file",
                              str(params)], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

@@ -2,9 +2,11 @@
 import time
 
 import numpy as np
-import pytest
 
-rclpy = pytest.importorskip("rclpy")
+from graph_helpers import domain as graph_domain
+from ros_required import require_ros
+
+rclpy = require_ros()
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from strainbeam_msgs.msg import BeamState, StrainGauge, StrainGaugeArray  # noqa: E402
@@ -12,11 +14,11 @@ from strainbeam_msgs.srv import StepN  # noqa: E402
 
 from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
 from strainbeam_ros.core import sensors, solvers  # noqa: E402
-from test_solver_node_dds import _domain, _spawn, spin_until_exit  # noqa: E402
+from test_solver_node_dds import _spawn, spin_until_exit  # noqa: E402
 
 
 def _run_lockstep(steps, *params):
-    domain = _domain()
+    domain = graph_domain()
     proc = _spawn(domain, "case:=hale_wing_aero", "pace:=lockstep", "aero_mode:=embedded", f"duration:={steps * 0.01}",
                   *params)
     ctx = rclpy.Context()
@@ -33,10 +35,14 @@ def _run_lockstep(steps, *params):
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         assert cli.wait_for_service(timeout_sec=30)
-        deadline = time.monotonic() + 10
-        while node.count_publishers("beam/state") == 0 and time.monotonic() < deadline:
+        # discovery both ways: we see the node's publishers, and its command subscription has
+        # matched our publisher (its side has our endpoints, the subscriptions announced before)
+        topics = ("beam/state", "strain_gauges", "strain_gauges/root_bending", "/diagnostics")
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not (
+                all(node.count_publishers(t) > 0 for t in topics) and cmd.get_subscription_count() > 0):
             ex.spin_once(timeout_sec=0.05)
-        time.sleep(0.5)  # discovery of our subscriptions on the node's side
+        assert cmd.get_subscription_count() > 0, "the solver never matched the command publisher"
         cmd.publish(JointState(name=["no_such_surface"], position=[0.1]))  # must be rejected, not fatal
         fut = cli.call_async(StepN.Request(steps=steps))
         ex.spin_until_future_complete(fut, timeout_sec=30)
