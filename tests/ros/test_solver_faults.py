@@ -3,9 +3,9 @@ and the log, stops stepping with every output at the last good step, and exits w
 import os
 import time
 
-import pytest
+from ros_required import require_ros
 
-rclpy = pytest.importorskip("rclpy")
+rclpy = require_ros()
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseArray, Vector3  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -46,14 +46,17 @@ def test_divergence_is_reported_and_outputs_stay_at_the_last_good_step():
                 if proc.poll() is not None or any(d.status[0].level == b"\x02" for d in diags):
                     break
 
+        t_end = time.monotonic() + 30
+        while pub.get_subscription_count() == 0 and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        assert pub.get_subscription_count() > 0, "the solver never matched the loads publisher"
+        # stamped for the step ending at 4 ms, sent before the first three steps are even asked for:
+        # held until then (docs/ros_service.md), it has the whole first exchange to arrive
+        absurd = ExternalLoadArray(loads=[ExternalLoad(station="tip", force=Vector3(z=1e9), follower=True)])
+        absurd.header.stamp.nanosec = 4_000_000
+        pub.publish(absurd)
         step(3)
         assert states[-1].step == 3
-        while pub.get_subscription_count() == 0:
-            ex.spin_once(timeout_sec=0.05)
-        absurd = ExternalLoadArray(loads=[ExternalLoad(station="tip", force=Vector3(z=1e9), follower=True)])
-        pub.publish(absurd)
-        time.sleep(0.3)
-        ex.spin_once(timeout_sec=0.1)
         step(5)
         t_end = time.monotonic() + 60
         while time.monotonic() < t_end and proc.poll() is None:
