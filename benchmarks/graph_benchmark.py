@@ -5,12 +5,18 @@
    (solvers.simulate, no ROS) on the same simulated interval.  From the solver's final
    /diagnostics: wall time in the stepper (aero exchanges included), in building and
    publishing messages, the aero round trips (count, mean wait).
-2. Control-command latency (lock-step on commands, the example controller in its own
+   The coupling scheme is the solver's `aero_coupling` (--coupling, default predicted: one
+   aero answer per step); `--coupling exact` is the round trip per sub-iterate it replaced.
+2. The same with the recorder in its own process.
+3. Control-command latency (lock-step on commands, the example controller in its own
    process): wall time from a gauge reading leaving the solver to the controller's command
    for it arriving (turnaround), and from that command to the first pose of the step it
    drives; in sim time the command for t_k acts over [t_k, t_k+1].
+4. Real-time pacing at rate 1 (--realtime-duration s, default 100): release jitter of the
+   steps (wall time from a step's due time to its start: p50, p99, max) and missed deadlines
+   (steps whose outputs were not out before the next step was due), from /diagnostics.
 
-    .venv/bin/python benchmarks/graph_benchmark.py [--duration 20] [--repeat 3]
+    .venv/bin/python benchmarks/graph_benchmark.py [--duration 20] [--repeat 3] [--only fast,record,latency,realtime]
 """
 from __future__ import annotations
 
@@ -39,7 +45,7 @@ def _spawn(env, module, *params):
     return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-def _graph(domain, duration, case="hale_wing_aero", controller=False, record_dir=None):
+def _graph(domain, duration, case="hale_wing_aero", controller=False, record_dir=None, extra=()):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseArray
@@ -71,7 +77,7 @@ def _graph(domain, duration, case="hale_wing_aero", controller=False, record_dir
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         procs.append(_spawn(env, "aero_node", f"case:={case}"))
-        params = [f"case:={case}", f"duration:={duration}", "wait_for_subscribers:=1"]
+        params = [f"case:={case}", f"duration:={duration}", "wait_for_subscribers:=1", *extra]
         if record_dir is not None:
             procs.append(_spawn(env, "recorder_node", f"output:={record_dir}",
                                 "exclude:=[/rosout,/parameter_events,/aero/motion,/aero/loads]"))
@@ -128,44 +134,72 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--coupling", default="predicted", choices=["predicted", "linearized", "exact"])
+    ap.add_argument("--realtime-duration", type=float, default=100.0)
+    ap.add_argument("--only", default="fast,record,latency,realtime",
+                    help="comma-separated sections: fast, record, latency, realtime")
     a = ap.parse_args()
+    only = set(a.only.split(","))
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     domain = 150 + os.getpid() % 50
-    rows = []
-    for i in range(a.repeat):
-        g = _graph(domain + i, a.duration)["kv"]
-        steps = int(g["step"])
-        rows.append({
-            "rtf_graph": float(g["real_time_factor"]),
-            "rtf_core": _embedded(a.duration),
-            "step_ms": 1e3 * float(g["wall_step_s"]) / steps,
-            "publish_ms": 1e3 * float(g["wall_publish_s"]) / steps,
-            "exchanges_per_step": int(g["aero_exchanges"]) / steps,
-            "aero_wait_ms": 1e3 * float(g["aero_wait_s"]) / max(int(g["aero_exchanges"]), 1),
-        })
-    import tempfile
+    coupling = [f"aero_coupling:={a.coupling}"]
+    print(f"graph benchmark, hale_wing_aero 25 m/s LCO, median of {a.repeat}, aero_coupling {a.coupling}, "
+          f"load average {os.getloadavg()[0]:.2f}")
 
-    rec = []
-    for i in range(a.repeat):
-        with tempfile.TemporaryDirectory() as tmp:
-            g = _graph(domain + 20 + i, a.duration, record_dir=os.path.join(tmp, "bag"))["kv"]
-            rec.append(float(g["real_time_factor"]))
-    lat = [_graph(domain + 10 + i, min(a.duration, 5.0), "hale_wing_flap", controller=True) for i in range(a.repeat)]
-
-    def med(k):
+    def med(rows, k):
         return statistics.median(r[k] for r in rows)
 
-    print(f"graph benchmark, hale_wing_aero 25 m/s LCO, {a.duration:g} s simulated, median of {a.repeat}")
-    print(f"  real-time factor through the graph (solver + aero node, all topics): {med('rtf_graph'):.3f}")
-    print(f"  real-time factor of the embedded core loop (no ROS):                 {med('rtf_core'):.3f}")
-    print(f"  per step: stepper {med('step_ms'):.2f} ms (aero round trips {med('exchanges_per_step'):.2f} x "
-          f"{med('aero_wait_ms'):.3f} ms), publishing {med('publish_ms'):.2f} ms")
-    rtf_rec = statistics.median(rec)
-    print(f"  real-time factor with the recorder (every topic, own process):   {rtf_rec:.3f} "
-          f"({100 * (1 - rtf_rec / med('rtf_graph')):.1f} % slower than without)")
-    print(f"  command latency (lock-step, example controller): gauge -> command "
-          f"{statistics.median(x['turnaround_ms'] for x in lat):.2f} ms wall; command -> pose of the step it "
-          f"drives {statistics.median(x['effect_ms'] for x in lat):.2f} ms wall; 1 step (10 ms) of sim time")
+    rtf_graph = None
+    if "fast" in only:
+        rows = []
+        for i in range(a.repeat):
+            g = _graph(domain + i, a.duration, extra=coupling)["kv"]
+            steps = int(g["step"])
+            rows.append({
+                "rtf_graph": float(g["real_time_factor"]),
+                "rtf_core": _embedded(a.duration),
+                "step_ms": 1e3 * float(g["wall_step_s"]) / steps,
+                "publish_ms": 1e3 * float(g["wall_publish_s"]) / steps,
+                "exchanges_per_step": int(g["aero_exchanges"]) / steps,
+                "aero_wait_ms": 1e3 * float(g["aero_wait_s"]) / max(int(g["aero_exchanges"]), 1),
+                "wait_per_step_ms": 1e3 * float(g["aero_wait_s"]) / steps,
+                "linearizations": int(g.get("aero_linearizations", 0)),
+                "lin_error_max": float(g.get("aero_linearization_error_max", "nan")),
+            })
+        rtf_graph = med(rows, "rtf_graph")
+        print(f"  pace fast, {a.duration:g} s simulated, every topic every step:")
+        print(f"  real-time factor through the graph (solver + aero node, all topics): {rtf_graph:.3f}")
+        print(f"  real-time factor of the embedded core loop (no ROS):                 {med(rows, 'rtf_core'):.3f}")
+        print(f"  per step: stepper {med(rows, 'step_ms'):.2f} ms (aero answers {med(rows, 'exchanges_per_step'):.2f} "
+              f"per step, solver blocked {med(rows, 'wait_per_step_ms'):.3f} ms per step, "
+              f"{med(rows, 'aero_wait_ms'):.3f} ms per answer), publishing {med(rows, 'publish_ms'):.2f} ms")
+        if a.coupling != "exact":
+            print(f"  linearizations asked at the solver's iterate: {med(rows, 'linearizations'):.0f} in "
+                  f"{int(a.duration / 0.01)} steps; largest linearization error reported "
+                  f"{max(r['lin_error_max'] for r in rows):.2e} (relative load)")
+    if "record" in only:
+        import tempfile
+
+        rec = []
+        for i in range(a.repeat):
+            with tempfile.TemporaryDirectory() as tmp:
+                g = _graph(domain + 20 + i, a.duration, record_dir=os.path.join(tmp, "bag"), extra=coupling)["kv"]
+                rec.append(float(g["real_time_factor"]))
+        rtf_rec = statistics.median(rec)
+        slower = f" ({100 * (1 - rtf_rec / rtf_graph):.1f} % slower than without)" if rtf_graph else ""
+        print(f"  real-time factor with the recorder (every topic, own process):   {rtf_rec:.3f}{slower}")
+    if "latency" in only:
+        lat = [_graph(domain + 10 + i, min(a.duration, 5.0), "hale_wing_flap", controller=True, extra=coupling)
+               for i in range(a.repeat)]
+        print(f"  command latency (lock-step, example controller): gauge -> command "
+              f"{statistics.median(x['turnaround_ms'] for x in lat):.2f} ms wall; command -> pose of the step it "
+              f"drives {statistics.median(x['effect_ms'] for x in lat):.2f} ms wall; 1 step (10 ms) of sim time")
+    if "realtime" in only:
+        g = _graph(domain + 30, a.realtime_duration, extra=coupling + ["pace:=realtime", "rate:=1.0"])["kv"]
+        print(f"  pace realtime, rate 1, {a.realtime_duration:g} s ({g.get('paced_steps')} steps): release jitter "
+              f"p50 {g.get('release_jitter_p50_ms')} ms, p99 {g.get('release_jitter_p99_ms')} ms, "
+              f"max {g.get('release_jitter_max_ms')} ms; missed deadlines {g.get('missed_deadlines')}; "
+              f"real-time factor {float(g['real_time_factor']):.4f}")
 
 
 if __name__ == "__main__":

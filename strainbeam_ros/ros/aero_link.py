@@ -17,7 +17,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 
-from ..core.aero.partitioned import COMMIT, CouplingError, Pending
+from ..core.aero.partitioned import COMMIT, INITIAL, STATIC, CouplingError, Pending
 from . import messages
 from .aero_node import COUPLING_QOS
 
@@ -39,8 +39,13 @@ class AeroLink:
         self.sequence = 0
         self.replies: dict = {}
         self.connected = False
-        self.exchanges = 0  # answered requests
-        self.wait_s = 0.0  # wall time the solver was blocked waiting for replies
+        # answered requests and the wall time the solver was blocked waiting for them: while stepping
+        # (STEP, LINEARIZE, a predicting COMMIT) and at start-up (STATIC, INITIAL: the static solution
+        # and the initial accelerations)
+        self.exchanges = 0
+        self.wait_s = 0.0
+        self.startup_exchanges = 0
+        self.startup_wait_s = 0.0
 
     def _on_loads(self, data: bytes):
         msg = deserialize_message(data, self._loads_type)
@@ -78,8 +83,12 @@ class AeroLink:
                 raise CouplingError(f"no reply from the aero node within {self.timeout:g} s "
                                     f"(request {seq}, step {req.step}, t = {req.t:.6g} s)")
             self.executor.spin_once(timeout_sec=min(left, 0.1))
-        self.wait_s += time.monotonic() - t0
-        self.exchanges += 1
+        if req.kind in (STATIC, INITIAL):
+            self.startup_wait_s += time.monotonic() - t0
+            self.startup_exchanges += 1
+        else:
+            self.wait_s += time.monotonic() - t0
+            self.exchanges += 1
         msg = self.replies.pop(seq)
         for old in [k for k in self.replies if k < seq]:
             del self.replies[old]

@@ -1,9 +1,9 @@
 """Aero node: owns the Peters inflow states and answers the solver's strip motions with loads.
 
 A thin adapter over core.aero.partitioned.InflowServer (the coupling scheme is documented
-there and in docs/coupling.md).  Topics (relative names):
-  aero/motion  strainbeam_msgs/StripMotion  (subscribed) one per solver sub-iterate
-  aero/loads   strainbeam_msgs/StripLoads   the answer, same sequence number
+there and in docs/ros_service.md).  Topics (relative names):
+  aero/motion  strainbeam_msgs/StripMotion  (subscribed) the solver's requests (LINEARIZE, COMMIT, ...)
+  aero/loads   strainbeam_msgs/StripLoads   the answers (loads, derivatives), same sequence number
   aero/state   strainbeam_msgs/AeroState    inflow, angle of attack, lift, moment, drag per strip,
                                             one per lifting member at every committed step
 A request the server cannot answer (a step with no state to advance from) is answered with

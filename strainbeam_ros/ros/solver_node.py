@@ -288,6 +288,7 @@ class SolverNode(Node):
             "aero_mode": "none" if self.case.aero is None else self.params["aero_mode"],
             "aero_exchanges": 0 if self.link is None else self.link.exchanges,
             "aero_wait_s": "0" if self.link is None else f"{self.link.wait_s:.4f}",
+            "aero_startup_exchanges": 0 if self.link is None else self.link.startup_exchanges,
             "wall_step_s": f"{self.wall_step_s:.4f}", "wall_publish_s": f"{self.wall_publish_s:.4f}",
             **self._coupling_figures(), **(self.pacer.summary() if self.pacer is not None else {})},
             level, message))
