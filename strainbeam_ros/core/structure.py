@@ -277,6 +277,21 @@ def kinematics(asm: Assembly, eps: np.ndarray, eps_dot: np.ndarray | None = None
                       G_ddot_st=Gdd if dyn else None)
 
 
+def kinematics_of(asm: Assembly, W, dynamic: bool) -> Kinematics:
+    """The Kinematics held in a compiled-step workspace (step.s4_residual.Work); shares its arrays."""
+    return Kinematics(asm=asm, G_st=W.G, XiF=W.XiF, XiO=W.XiO,
+                      h_ddot_rel=W.acc0.reshape(-1) if dynamic and not asm.free else (
+                          _h_of(W.Gdd[:asm.n_nodes]) if dynamic else None),
+                      h_dot_rel=W.hd.reshape(-1) if dynamic else None,
+                      V=W.V if dynamic else None, G_ddot_st=W.Gdd if dynamic else None)
+
+
+def _h_of(G: np.ndarray) -> np.ndarray:
+    out = np.empty((G.shape[0], 4, 3))
+    h_of(np.ascontiguousarray(G), out)
+    return out.reshape(-1)
+
+
 def body_jacobian(k: Kinematics) -> np.ndarray:
     """J_hb (12 Nn, 6): rigid motion (delta p_B, delta theta_B) of B moves h as
     delta p = delta p_B + delta theta_B x p, delta w = delta theta_B x w."""

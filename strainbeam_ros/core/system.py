@@ -37,7 +37,8 @@ class Pose:
 
 @dataclass(frozen=True)
 class Evaluation:
-    """The equations of motion at one state, with M applied matrix-free."""
+    """The equations of motion at one state (stages 1-3 of the compiled step, in its own workspace),
+    with M applied matrix-free: r(x) = M x + f (Eq. 10, 17, 21)."""
 
     system: "BeamSystem"
     f: np.ndarray  # (nq + nu,) residual at zero accelerations
@@ -51,6 +52,8 @@ class Evaluation:
     beta: np.ndarray | None = None  # body velocities of this state
     C_BG: np.ndarray | None = None
     t: float = 0.0
+    work: object = None  # step.s4_residual.Work of this state
+    strips: object = None  # step.s3_aero.Strips of this state
 
     def h_accelerations(self, x: np.ndarray) -> np.ndarray:
         """The part of the h accelerations (12 Nn,) that is linear in x: J_he T q_ddot + J_hb beta_dot."""
@@ -58,22 +61,28 @@ class Evaluation:
         nq, nb = sysm.nq, sysm.n_body
         return self.kin.h_rates(sysm.eps_rate(x[:nq]), x[nq:nq + nb] if nb else None)
 
+    def _linear(self, x: np.ndarray) -> np.ndarray:
+        from .step.s4_residual import linear
+        sysm = self.system
+        L, _, _, Ae = sysm._arrays
+        out = np.empty(self.f.shape[0])
+        linear(L, sysm._arrays[1], self.work, Ae, self.strips, np.ascontiguousarray(x, float), out)
+        return out
+
     def mass_times(self, x: np.ndarray) -> np.ndarray:
         """Structural M x = [T^T J_he^T; J_hb^T] M_h (J_he T x_q + J_hb x_B), by twist prefix sums and
         wrench suffix sums along each member (no Jacobian matrix is formed); zero on inflow rows."""
+        from .step.s4_residual import mass_times
         sysm = self.system
-        Q, QB = self.kin.generalized(sysm.asm.M_h @ self.h_accelerations(x))
-        return sysm.stack(sysm.project(Q), QB, np.zeros(sysm.n_inflow))
+        L, Sy, _, _ = sysm._arrays
+        nqb = sysm.nq + sysm.n_body
+        out = np.zeros(self.f.shape[0])
+        mass_times(L, Sy, self.work, np.ascontiguousarray(x[:nqb], float), out[:nqb])
+        return out
 
     def residual(self, x: np.ndarray) -> np.ndarray:
-        r = self.mass_times(x) + self.f
-        if self.aero is not None:
-            sysm = self.system
-            F, Mo, r_lam = sysm.aero.linear_terms(self.aero, self.kin, self.h_accelerations(x),
-                                                  x[sysm.nq + sysm.n_body:])
-            Q, QB = stc.node_loads_generalized(self.kin, F, Mo)
-            r = r - sysm.stack(sysm.project(Q), QB, -r_lam)
-        return r
+        """r(x) = M x + f, the apparent mass and the inflow rates included (compiled, stage 4)."""
+        return self._linear(x) + self.f
 
 
 @dataclass(frozen=True)
@@ -108,7 +117,13 @@ class BeamSystem:
     def workspace(self):
         """The compiled step's workspace (step.s4_residual.Work), allocated once per system."""
         from .step.s4_residual import allocate
-        return allocate(self.asm.layout, self.nq, self.n_body)
+        return allocate(self.asm.layout, self.nq, self.n_body, self.n_inflow)
+
+    @cached_property
+    def strip_workspace(self):
+        from .step.s3_aero import allocate_strips
+        _, _, _, Ae = self._arrays
+        return allocate_strips(Ae.n_strips, Ae.N)
 
     def stack(self, qpart, body, inflow) -> np.ndarray:
         parts = [qpart]
@@ -149,83 +164,60 @@ class BeamSystem:
 
     def evaluate(self, q, qd, u, pose: Pose, t: float, load_scale: float = 1.0,
                  with_mass: bool = True, dynamic: bool = True, inputs: dict | None = None) -> Evaluation:
-        """`inputs` carries what can change at every step: {"deflections": {surface: (delta, delta_dot)},
-        "applied_loads": [structure.AppliedLoad, ...]}."""
-        asm = self.asm
-        u = np.asarray(u, float)
-        beta = u[:self.n_body]
-        lam = u[self.n_body:]
-        eps = self.eps(q)
-        eps_dot = self.eps_rate(qd)
-        k = stc.kinematics(asm, eps, eps_dot if dynamic else None)
-        C_GB = pose.C_GB
-        C_BG = C_GB.T
-        g_B = C_BG @ np.asarray(asm.structure.gravity, float) * load_scale
-        Nn = asm.n_nodes
-        # inertial acceleration of h at zero (q_ddot, beta_dot), minus gravity (Eq. 8-9)
-        acc0 = np.zeros(12 * Nn)
-        if dynamic:
-            acc0 = acc0 + k.h_ddot_rel
-            if asm.free:
-                acc0 = acc0 + stc.frame_rate_acceleration(k, beta[0:3], beta[3:6])
-        a0 = acc0 - stc.gravity_stack(Nn, g_B)
-        R_F, R_B = stc.external_loads(asm, k, t, C_BG, None, scale=load_scale)
-        QF, QB = k.generalized(asm.M_h @ a0)
-        applied = None if inputs is None else inputs.get("applied_loads")
-        if applied:
-            Fx, Mx = stc.applied_node_loads(asm, k, C_BG, applied)
-            QFx, QBx = stc.node_loads_generalized(k, load_scale * Fx, load_scale * Mx)
-            R_F = R_F + QFx
-            R_B = R_B + QBx
-        r_lam = np.zeros(0)
-        aev = None
-        if self.aero is not None:
-            aev = self.aero.evaluate(k, beta, lam, t, C_BG, acc0 if dynamic else None, dynamic=dynamic,
-                                     deflections=None if inputs is None else inputs.get("deflections"),
-                                     wind=None if inputs is None else inputs.get("wind"))
-            QFa, QBa = stc.node_loads_generalized(k, aev.node_forces, aev.node_moments)
-            R_F = R_F + QFa
-            R_B = R_B + QBa
-            r_lam = aev.inflow_residual
-        fF = QF + asm.K @ (eps - asm.eps0) - R_F
-        if dynamic:
-            fF = fF + asm.C @ eps_dot
-        f = self.stack(self.project(fF), QB - R_B, r_lam)
-        M = self.mass_matrix(k) if with_mass else None
-        scale = float(np.linalg.norm(self.project(asm.K @ (eps - asm.eps0))) + np.linalg.norm(self.project(R_F))
-                      + np.linalg.norm(R_B))
-        return Evaluation(system=self, f=f, kin=k, eps=eps, eps_dot=eps_dot, M=M, aero=aev, force_scale=scale,
-                          h_acc0=acc0 if dynamic else None, beta=beta, C_BG=C_BG, t=t)
+        """The equations at a state, by the compiled stages (step.s4_residual.evaluate) in a workspace of
+        its own.  `inputs` carries what can change at every step: {"deflections": {surface: (delta,
+        delta_dot)}, "applied_loads": [structure.AppliedLoad, ...], "wind": (3,) in G}."""
+        from .step import s3_aero, s4_residual
+        L, Sy, _, Ae = self._arrays
+        W = s4_residual.allocate(L, self.nq, self.n_body, self.n_inflow)
+        SA = s3_aero.allocate_strips(Ae.n_strips, Ae.N)
+        X = step_inputs_arrays(self, t, inputs)
+        AI = self.aero_inputs(t, inputs)
+        u = np.ascontiguousarray(u, float)
+        C_BG = np.ascontiguousarray(pose.C_GB.T)
+        scale = s4_residual.evaluate(L, Sy, X, W, np.ascontiguousarray(q, float), np.ascontiguousarray(qd, float),
+                                     u, C_BG, dynamic, float(load_scale), Ae, AI, SA, float(t))
+        ev = self.evaluation_of(W, SA, dynamic, u, C_BG, t)
+        if with_mass:
+            object.__setattr__(ev, "M", self.mass_matrix(ev))
+        return ev
+
+    def evaluation_of(self, W, SA, dynamic: bool, u, C_BG, t: float) -> Evaluation:
+        """The Evaluation whose state is in workspace W (and strips SA); W and SA become its own."""
+        kin = stc.kinematics_of(self.asm, W, dynamic)
+        aev = self.aero.evaluation_of(SA) if self.aero is not None else None
+        return Evaluation(system=self, f=W.f, kin=kin, eps=W.eps.reshape(-1), eps_dot=W.eps_dot.reshape(-1),
+                          aero=aev, force_scale=float(W.scal[0]), h_acc0=W.acc0.reshape(-1) if dynamic else None,
+                          beta=np.asarray(u)[:self.n_body], C_BG=C_BG, t=t, work=W, strips=SA)
+
+    def aero_inputs(self, t: float, inputs: dict | None):
+        from .step import s3_aero
+        if self.aero is None:
+            return s3_aero.no_inputs()
+        return self.aero.kernel_inputs(t, None if inputs is None else inputs.get("deflections"),
+                                       None if inputs is None else inputs.get("wind"))
 
     def iteration_matrix(self, ev: Evaluation, gp: float, bp: float) -> np.ndarray:
-        """Approximate d r / d x for the sub-iterations when q = q(x) with dq/dx = bp and
-        dq_dot/dx = du/dx = gp: M + gp C + bp K, and the inflow block's own A + gp U/b.
-        With aerodynamics, the apparent mass, the lift's z_dot damping and the structure-inflow
-        couplings are included; the load derivatives left out slow, not change, convergence."""
-        nq, nb, nl = self.nq, self.n_body, self.n_inflow
-        n = nq + nb + nl
-        S = np.zeros((n, n))
-        S[:nq + nb, :nq + nb] = ev.M
-        S[:nq, :nq] += gp * self.C_q + bp * self.K_q
-        if nl:
-            from .aero.strips import tangent_blocks
-            if nb:
-                raise NotImplementedError("aerodynamics on a free-flying structure comes with the flight issue")
-            S_qq, S_ql, S_lq = tangent_blocks(self.aero, ev.aero, ev.kin, self.T, gp)
-            S[:nq, :nq] += S_qq
-            S[:nq, nq + nb:] = S_ql
-            S[nq + nb:, :nq] = S_lq
-            S[nq + nb:, nq + nb:] = self.aero.inflow_tangent(ev.aero, gp)
+        """d r / d x for the sub-iterations when q = q(x) with dq/dx = bp and dq_dot/dx = du/dx = gp
+        (step.s4_residual.iteration_matrix): M + gp C + bp K and, with aerodynamics, the apparent mass,
+        the lift's z_dot damping and the structure-inflow couplings."""
+        from .step.s4_residual import iteration_matrix
+        if self.n_inflow and self.n_body:
+            raise NotImplementedError("aerodynamics on a free-flying structure comes with the flight issue")
+        L, Sy, _, Ae = self._arrays
+        n = self.nq + self.nu
+        S = np.empty((n, n))
+        iteration_matrix(L, Sy, ev.work, Ae, ev.strips, float(gp), float(bp), S)
         return S
 
-    def mass_matrix(self, k: stc.Kinematics) -> np.ndarray:
-        """Generalized mass (Eq. 11, projected as Eq. 22) from the dense Jacobians."""
-        J = k.dense_J_h()
-        JT = J if self.T is None else J @ self.T
-        if self.asm.free:
-            JT = np.hstack([JT, stc.body_jacobian(k)])
-        M = JT.T @ (self.asm.M_h @ JT)
-        return 0.5 * (M + M.T)
+    def mass_matrix(self, ev) -> np.ndarray:
+        """Generalized mass (Eq. 11, projected as Eq. 22) by columns of the matrix-free product."""
+        from .step.s4_residual import mass_matrix
+        L, Sy, _, _ = self._arrays
+        n = self.nq + self.n_body
+        M = np.empty((n, n))
+        mass_matrix(L, Sy, ev.work, M)
+        return M
 
     def kinetic_energy(self, ev: Evaluation, u) -> float:
         hd = ev.kin.h_dot_rel
@@ -271,13 +263,15 @@ def _system_arrays(system: "BeamSystem"):
         dl_moment=np.array([dl.moment for dl in dls], float).reshape(-1, 3),
         dl_follower=np.array([dl.follower for dl in dls], np.bool_),
     )
-    return L, Sy, loads
+    from .step import s3_aero
+    Ae = system.aero.kernel_arrays if system.aero is not None else s3_aero.no_aero()
+    return L, Sy, loads, Ae
 
 
 def step_inputs_arrays(system: "BeamSystem", t: float, inputs: dict | None):
     """step.s4_residual.Inputs at time t: the case's load factors f(t) and the loads commanded at run time."""
     from .step.s4_residual import Inputs
-    L, Sy, loads = system._arrays
+    L, Sy, loads, _ = system._arrays
     asm = system.asm
     applied = None if inputs is None else inputs.get("applied_loads")
     n_ap = len(applied) if applied else 0

@@ -24,6 +24,7 @@ Sign conventions (paper nomenclature and Fig. 2, Eq. 13):
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 def _num(x):
@@ -63,12 +64,21 @@ def midchord_loads(rho, b, d, ydot, zdot, alphadot, zddot, alphaddot, lam0):
     """
     rho, b, d = (_num(x) for x in (rho, b, d))
     yd, zd, ad, zdd, add, l0 = (_num(x) for x in (ydot, zdot, alphadot, zddot, alphaddot, lam0))
+    return _eq13(rho, b, d, yd, zd, ad, zdd, add, l0)
+
+
+def _eq13(rho, b, d, yd, zd, ad, zdd, add, l0):
+    # Eq. 13 in arithmetic only: the same source runs on numpy arrays here and compiled per strip
+    # in the step (eq13 below), so there is one implementation of the loads
     prb2 = np.pi * rho * b * b
     l_mc = prb2 * (-zdd + yd * ad - d * add) + 2.0 * np.pi * rho * b * yd * (-zd + (0.5 * b - d) * ad - l0)
     m_mc = prb2 * (-0.125 * b * b * add - yd * zd - d * yd * ad - yd * l0)
     d_mc = -2.0 * np.pi * rho * b * (zd * zd + d * d * ad * ad + l0 * l0
                                      + 2.0 * d * zd * ad + 2.0 * zd * l0 + 2.0 * d * ad * l0)
     return l_mc, m_mc, d_mc
+
+
+eq13 = njit(cache=True)(_eq13)
 
 
 def to_reference_axis(l, m, dd, d):
@@ -137,12 +147,24 @@ def flap_loads(rho, b, U, delta, delta_dot, delta_ddot, hinge_fraction, lift_def
     T = theodorsen_flap_coefficients(hinge_fraction)
     rho, b, U = (_num(x) for x in (rho, b, U))
     dl_, dd_, ddd_ = (_num(x) for x in (delta, delta_dot, delta_ddot))
-    e = T["e"]
-    Q = flap_downwash(b, U, dl_, dd_, hinge_fraction)
-    C = lift_deficiency
-    dl = -rho * b * b * (U * T["T4"] * dd_ + b * T["T1"] * ddd_) + 2.0 * np.pi * rho * U * b * C * Q
-    dm = (-rho * b * b * ((T["T4"] + T["T10"]) * U * U * dl_
-                          + (T["T1"] - T["T8"] - e * T["T4"] + 0.5 * T["T11"]) * U * b * dd_
-                          - (T["T7"] + e * T["T1"]) * b * b * ddd_)
+    return _flap(rho, b, U, dl_, dd_, ddd_, T["T1"], T["T4"], T["T7"], T["T8"], T["T10"], T["T11"], T["e"],
+                 lift_deficiency)
+
+
+def flap_coefficient_row(hinge_fraction) -> np.ndarray:
+    """(T1, T4, T7, T8, T10, T11, e) of a hinge, in the order `flap_increments` takes them."""
+    T = theodorsen_flap_coefficients(hinge_fraction)
+    return np.array([T[k] for k in ("T1", "T4", "T7", "T8", "T10", "T11", "e")], dtype=float)
+
+
+def _flap(rho, b, U, delta, delta_dot, delta_ddot, T1, T4, T7, T8, T10, T11, e, C):
+    # Theodorsen's flap terms in arithmetic only (one source for numpy and the compiled step)
+    Q = T10 / np.pi * U * delta + b * T11 / (2.0 * np.pi) * delta_dot
+    dl = -rho * b * b * (U * T4 * delta_dot + b * T1 * delta_ddot) + 2.0 * np.pi * rho * U * b * C * Q
+    dm = (-rho * b * b * ((T4 + T10) * U * U * delta + (T1 - T8 - e * T4 + 0.5 * T11) * U * b * delta_dot
+                          - (T7 + e * T1) * b * b * delta_ddot)
           + np.pi * rho * U * b * b * C * Q)
     return dl, dm
+
+
+flap_increments = njit(cache=True)(_flap)

@@ -19,10 +19,12 @@ exactly.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from . import airfoil, gusts, peters
+from ..step import s3_aero as k3
 from .. import kinematics as kin
 from .. import structure as stc
 from ..model import Aero
@@ -107,63 +109,55 @@ class AeroModel:
     def _lump(self, f_strip: np.ndarray) -> np.ndarray:
         """(n_strips, 3) per-length load -> (Nn, 3) nodal loads: (1/4, 1/2, 1/4) ds on the element's nodes."""
         out = np.zeros((self.asm.n_nodes, 3))
-        w = f_strip * self.strip_length[:, None]
-        np.add.at(out, self.strip_node - 1, 0.25 * w)
-        out[self.strip_node] += 0.5 * w
-        np.add.at(out, self.strip_node + 1, 0.25 * w)
+        k3.lump(self.strip_node, self.strip_length, np.ascontiguousarray(f_strip, float), out)
         return out
 
-    def air_velocity_B(self, C_BG: np.ndarray, t: float, p_B: np.ndarray, wind=None) -> tuple[np.ndarray, np.ndarray]:
-        """Air velocity at the strips and its time rate, resolved in B: freestream along -G_y plus the
-        1-cosine gust (up), whose front enters at y = start ahead of B and travels aft with the flow,
-        plus a commanded uniform wind (in G, held over the step)."""
-        U = self.settings.speed
-        free = np.array([0.0, -U, 0.0]) if wind is None else np.array([0.0, -U, 0.0]) + np.asarray(wind, float)
-        V = np.tile(C_BG @ free, (self.n_strips, 1))
-        Vdot = np.zeros_like(V)
+    @cached_property
+    def kernel_arrays(self) -> "k3.Aero":
+        """The model as the compiled stage 3 takes it."""
+        flap_mask = np.zeros((len(self.flap), self.n_strips), np.bool_)
+        flap_T = np.zeros((len(self.flap), 7))
+        for f, (on, cs) in enumerate(self.flap):
+            flap_mask[f, on] = True
+            flap_T[f] = airfoil.flap_coefficient_row(cs.hinge)
         g = self.settings.gust
-        if g.amplitude != 0.0:
-            x = U * t - (g.start - p_B[:, 1])
-            inside = (x >= 0) & (x <= g.length)
-            k = 2 * np.pi / g.length
-            wg = np.where(inside, 0.5 * g.amplitude * (1 - np.cos(k * x)), 0.0)
-            wg_dot = np.where(inside, 0.5 * g.amplitude * k * U * np.sin(k * x), 0.0)
-            up = C_BG @ np.array([0.0, 0.0, 1.0])
-            V = V + wg[:, None] * up[None, :]
-            Vdot = wg_dot[:, None] * up[None, :]
-        if self.turbulence is not None:
-            # frozen field convected aft: a station y ahead of B meets it y/U earlier
-            up = C_BG @ np.array([0.0, 0.0, 1.0])
-            h = self.turbulence.dt
-            w = self.turbulence.velocity(t, p_B[:, 1])
-            wr = (self.turbulence.velocity(t + 0.5 * h, p_B[:, 1]) - self.turbulence.velocity(max(t - 0.5 * h, 0.0), p_B[:, 1])) / h
-            V = V + w[:, None] * up[None, :]
-            Vdot = Vdot + wr[:, None] * up[None, :]
-        return V, Vdot
+        return k3.Aero(n_strips=self.n_strips, N=self.N, strip_node=self.strip_node.astype(np.int64),
+                       strip_length=self.strip_length.astype(float), span_factor=self.span_factor.astype(float),
+                       b=float(self.b), d=float(self.d), rho=float(self.rho), U=float(self.settings.speed),
+                       A=np.ascontiguousarray(self.A, float), b_vec=np.ascontiguousarray(self.b_vec, float),
+                       c_vec=np.ascontiguousarray(self.c_vec, float),
+                       gust=np.array([g.amplitude, g.length, g.start], float), flap_mask=flap_mask, flap_T=flap_T)
+
+    def kernel_inputs(self, t: float, deflections: dict | None = None, wind=None) -> "k3.AeroInputs":
+        """What stage 3 needs at time t: the wind (in G), the surfaces' clipped deflections and rates, and
+        the turbulence samples covering t (grown on demand, deterministic)."""
+        defl = np.zeros((len(self.flap), 2))
+        for f, (_, cs) in enumerate(self.flap):
+            delta, delta_dot = cs.deflection, 0.0
+            if deflections is not None and cs.name in deflections:
+                delta, delta_dot = deflections[cs.name]
+            defl[f] = (min(max(delta, cs.min_deflection), cs.max_deflection), delta_dot)
+        w = np.zeros(3) if wind is None else np.asarray(wind, float)
+        tu = self.turbulence
+        if tu is None:
+            return k3.AeroInputs(wind=w, deflection=defl, turb=np.zeros(0), turb_t0=0.0, turb_dt=1.0)
+        # cover t plus a margin for the stations ahead of B (frozen field) and the rate's half step
+        tu.velocity(t + 1.0 + 100.0 / self.settings.speed, 0.0)
+        return k3.AeroInputs(wind=w, deflection=defl, turb=tu._cache, turb_t0=float(tu.t_start), turb_dt=float(tu.dt))
 
     def strip_motion(self, k: stc.Kinematics, beta, acc=None, dynamic: bool = True) -> StripMotion:
         """The strips' kinematics in B from the beam's: `acc` (12 Nn,) are h accelerations (relative to B),
         None for zero.  This is all the aerodynamics needs of the structure (and all the solver sends a
         separate aero node)."""
-        i = self.strip_node
-        G = k.G[i]
-        R = G[:, 0:3, 0:3]
-        p = G[:, 0:3, 3]
         n = self.n_strips
-        v, om, a, omd = (np.zeros((n, 3)) for _ in range(4))
-        if dynamic and k.h_dot_rel is not None:
-            hd = k.h_dot_rel.reshape(-1, 4, 3)[i]
-            v = hd[:, 0]
-            om = kin.angular_rate(R, hd[:, 1:4])
-            if acc is not None:
-                ha = acc.reshape(-1, 4, 3)[i]
-                a = ha[:, 0]
-                omd = kin.angular_rate(R, ha[:, 1:4])
-        beta = np.asarray(beta, float)
-        if len(beta):
-            v = v + beta[0:3] + np.cross(beta[3:6], p)
-            om = om + beta[3:6]
-        return StripMotion(R=R, p=p, v=v, omega=om, acc=a, omega_dot=omd)
+        S = k3.allocate_strips(n, self.N)
+        Nn = self.asm.n_nodes
+        dyn = dynamic and k.h_dot_rel is not None
+        hd = k.h_dot_rel.reshape(Nn, 4, 3) if dyn else np.zeros((Nn, 4, 3))
+        ha = np.asarray(acc, float).reshape(Nn, 4, 3) if (dyn and acc is not None) else np.zeros((Nn, 4, 3))
+        k3.strip_motion(self.strip_node.astype(np.int64), np.ascontiguousarray(k.G), np.ascontiguousarray(hd),
+                        np.ascontiguousarray(ha), np.asarray(beta, float), dyn, S)
+        return StripMotion(R=S.R, p=S.p, v=S.v, omega=S.om, acc=S.acc, omega_dot=S.omd)
 
     def evaluate(self, k: stc.Kinematics, beta, lam, t, C_BG, acc0=None, dynamic=True,
                  deflections: dict | None = None, wind=None) -> AeroEvaluation:
@@ -173,68 +167,37 @@ class AeroModel:
         return self.loads(self.strip_motion(k, beta, acc0, dynamic), lam, t, C_BG, deflections, wind)
 
     def loads(self, m: StripMotion, lam, t, C_BG, deflections: dict | None = None, wind=None) -> AeroEvaluation:
-        """Eq. 13-16 per strip for a given strip motion and inflow state.  With the motion's full
-        accelerations the loads include the apparent mass and `inflow_residual` is Eq. 14 without
-        its A lambda_dot term; with zero accelerations they are the parts the monolithic step
+        """Eq. 13-16 per strip for a given strip motion and inflow state (the compiled stage 3).  With the
+        motion's full accelerations the loads include the apparent mass and `inflow_residual` is Eq. 14
+        without its A lambda_dot term; with zero accelerations they are the parts the monolithic step
         completes with `linear_terms`."""
-        w_x, w_y, w_z = m.R[:, :, 0], m.R[:, :, 1], m.R[:, :, 2]
-        p, v, om, acc, omd = m.p, m.v, m.omega, m.acc, m.omega_dot
-        V_air, V_air_dot = self.air_velocity_B(C_BG, t, p, wind)
-        v_rel = v - V_air
-        ydot = np.einsum("ki,ki->k", v_rel, w_y)
-        zdot = np.einsum("ki,ki->k", v_rel, w_z)
-        adot = np.einsum("ki,ki->k", om, w_x)
-        zdd = np.einsum("ki,ki->k", acc, w_z)
-        add = np.einsum("ki,ki->k", omd, w_x)
-        lam = np.asarray(lam, float).reshape(self.n_strips, self.N)
-        lam0 = 0.5 * lam @ self.b_vec
-        b, d, rho = self.b, self.d, self.rho
-        l_mc, m_mc, d_mc = airfoil.midchord_loads(rho, b, d, ydot, zdot, adot, zdd, add, lam0)
-        # d/dt of z_dot = v_rel . w_z: acceleration part, the gust's rate, the frame rate v_rel . (omega x w_z)
-        zdot_rate = zdd - np.einsum("ki,ki->k", V_air_dot, w_z) + np.einsum("ki,ki->k", v_rel, kin.cross(om, w_z))
-        wdot = -zdot_rate + (0.5 * b - d) * add
-        for on, cs in self.flap:
-            delta, delta_dot = cs.deflection, 0.0
-            if deflections is not None and cs.name in deflections:
-                delta, delta_dot = deflections[cs.name]
-            delta = min(max(delta, cs.min_deflection), cs.max_deflection)
-            dl, dm = airfoil.flap_loads(rho, b, ydot[on], delta, delta_dot, 0.0, cs.hinge)
-            l_mc = l_mc.copy()
-            m_mc = m_mc.copy()
-            l_mc[on] += dl
-            m_mc[on] += dm
-        l_ra, m_ra, d_ra = airfoil.to_reference_axis(l_mc, m_mc, d_mc, d)
-        phi = np.arctan2(zdot, ydot)
-        c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
-        a1_y = c * w_y + s * w_z
-        a1_z = -s * w_y + c * w_z
-        sf = self.span_factor
-        F = (sf * l_ra)[:, None] * a1_z + (sf * d_ra)[:, None] * a1_y  # Eq. 16
-        M = (sf * m_ra)[:, None] * w_x
-        r_lam = ((ydot / b)[:, None] * lam - wdot[:, None] * self.c_vec[None, :]).reshape(-1)
-        return AeroEvaluation(self._lump(F), self._lump(M), r_lam, w_y, w_z, w_x, a1_y, a1_z, ydot, zdot,
-                              np.arctan2(-zdot, ydot), lam0, l_ra, F, M)
+        n = self.n_strips
+        S = k3.allocate_strips(n, self.N)
+        for dst, src in ((S.R, m.R), (S.p, m.p), (S.v, m.v), (S.om, m.omega), (S.acc, m.acc), (S.omd, m.omega_dot)):
+            dst[...] = src
+        lam = np.ascontiguousarray(lam, float).reshape(n, self.N)
+        k3.strip_loads(self.kernel_arrays, self.kernel_inputs(t, deflections, wind), S, lam, float(t),
+                       np.ascontiguousarray(C_BG, float))
+        return self.evaluation_of(S)
+
+    def evaluation_of(self, S) -> AeroEvaluation:
+        """The AeroEvaluation of stage 3's per-strip results S (step.s3_aero.Strips); shares its arrays."""
+        return AeroEvaluation(self._lump(S.F), self._lump(S.M), S.r_lam.reshape(-1), S.R[:, :, 1].copy(),
+                              S.R[:, :, 2].copy(), S.R[:, :, 0].copy(), S.a1_y, S.a1_z, S.ydot, S.zdot, S.alpha,
+                              S.lam0, S.lift, S.F, S.M)
 
     def linear_terms(self, aev: AeroEvaluation, k: stc.Kinematics, h_acc: np.ndarray, lam_dot: np.ndarray):
         """Loads and inflow-equation terms linear in the accelerations x: apparent mass of Eq. 13 and
         A lambda_dot - c w_dot(x) of Eq. 14.  Returns (node forces, node moments, inflow rows)."""
-        i = self.strip_node
-        ha = h_acc.reshape(-1, 4, 3)[i]
-        acc = ha[:, 0]
-        omd = kin.angular_rate(k.G[i, 0:3, 0:3], ha[:, 1:4])
-        zdd = np.einsum("ki,ki->k", acc, aev.w_z)
-        add = np.einsum("ki,ki->k", omd, aev.w_x)
-        b, d, rho = self.b, self.d, self.rho
-        prb2 = np.pi * rho * b * b
-        l_mc = prb2 * (-zdd - d * add)
-        m_mc = prb2 * (-0.125 * b * b * add)
-        l_ra, m_ra = l_mc, m_mc + d * l_mc
-        F = (self.span_factor * l_ra)[:, None] * aev.a1_z
-        M = (self.span_factor * m_ra)[:, None] * aev.w_x
-        wdot = -zdd + (0.5 * b - d) * add
-        ld = np.asarray(lam_dot, float).reshape(self.n_strips, self.N)
-        r = (ld @ self.A.T - wdot[:, None] * self.c_vec[None, :]).reshape(-1)
-        return self._lump(F), self._lump(M), r
+        n, Nn = self.n_strips, self.asm.n_nodes
+        S = k3.allocate_strips(n, self.N)
+        S.a1_z[...] = aev.a1_z
+        F = np.zeros((Nn, 3))
+        M = np.zeros((Nn, 3))
+        r = np.empty((n, self.N))
+        k3.linear_loads(self.kernel_arrays, S, np.ascontiguousarray(k.G), np.ascontiguousarray(h_acc, float).reshape(Nn, 4, 3),
+                        np.ascontiguousarray(lam_dot, float).reshape(n, self.N), F, M, r)
+        return F, M, r.reshape(-1)
 
     def inflow_tangent(self, aev: AeroEvaluation, gp: float) -> np.ndarray:
         """d(inflow rows)/d(lambda_dot) with d lambda / d lambda_dot = gp: block-diagonal A + gp y_dot/b."""

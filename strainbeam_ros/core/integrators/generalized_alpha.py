@@ -121,7 +121,7 @@ def step(system: BeamSystem, s: State, dt: float, params: AlphaParams,
          inputs: dict | None = None) -> tuple[State, StepInfo]:
     """Advance one step; `inputs` (held over the step) are passed to the system's evaluation.
     A structure without aerodynamics steps in compiled code (step.s5_newton), entered once."""
-    if type(system) is BeamSystem and system.aero is None:
+    if type(system) is BeamSystem and not (system.aero is not None and system.n_body):
         return _step_compiled(system, s, dt, params, inputs)
     am, af, g, b = params.coefficients
     h = dt
@@ -188,15 +188,16 @@ class _CompiledTangent:
 
 def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams, inputs):
     from ..step import s5_newton
-    from ..system import Evaluation, step_inputs_arrays
-    from .. import structure as stc
+    from ..system import step_inputs_arrays
 
-    L, Sy, _ = system._arrays
+    L, Sy, _, Ae = system._arrays
     W = system.workspace
+    SA = system.strip_workspace
     nq, nu = system.nq, system.nu
     n = nq + nu
     t1 = s.t + dt
     X = step_inputs_arrays(system, t1, inputs)
+    AI = system.aero_inputs(t1, inputs)
     tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _CompiledTangent(n)
     has_prev = s.x_prev is not None
     x_prev = s.x_prev if has_prev else np.zeros(n)
@@ -205,7 +206,7 @@ def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams,
     u1, au1 = np.empty(nu), np.empty(nu)
     z1, P1 = np.empty(4), np.empty(3)
     status, it, res = s5_newton.step(
-        L, Sy, X, W, t1, dt, np.array(params.coefficients), params.max_iterations, params.tolerance,
+        L, Sy, X, W, Ae, AI, SA, t1, dt, np.array(params.coefficients), params.max_iterations, params.tolerance,
         params.tangent_refresh_iterations, float(params.tangent_max_age),
         np.ascontiguousarray(s.q, float), np.ascontiguousarray(s.qd, float), np.ascontiguousarray(s.qdd, float),
         np.ascontiguousarray(s.a, float), np.ascontiguousarray(s.u, float), np.ascontiguousarray(s.u_dot, float),
@@ -218,12 +219,8 @@ def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams,
     new = State(t=t1, q=q1, qd=qd1, qdd=out_x[:nq].copy(), a=a1, u=u1, u_dot=out_x[nq:].copy(), a_u=au1,
                 pose=pose1, index=s.index + 1, tangent=tan if tan.state[0] > 0 else None,
                 x_prev=np.concatenate([s.qdd, s.u_dot]))
-    Nn = system.asm.n_nodes
-    kin = stc.Kinematics(asm=system.asm, G_st=W.G.copy(), XiF=W.XiF.copy(), XiO=W.XiO.copy(),
-                         h_ddot_rel=W.acc0.reshape(-1).copy() if not system.n_body else None,
-                         h_dot_rel=W.hd.reshape(-1).copy(), V=W.V.copy(), G_ddot_st=W.Gdd.copy())
-    C_BG = pose1.C_GB.T
-    ev = Evaluation(system=system, f=W.f.copy(), kin=kin, eps=W.eps.reshape(-1).copy(),
-                    eps_dot=W.eps_dot.reshape(-1).copy(), force_scale=float(W.scal[0]),
-                    h_acc0=W.acc0.reshape(-1).copy(), beta=u1[:system.n_body], C_BG=C_BG, t=t1)
+    # the workspace is the next step's: the evaluation keeps a copy of the accepted state's
+    Wc = type(W)(*(a.copy() for a in W))
+    SAc = type(SA)(*(a.copy() for a in SA))
+    ev = system.evaluation_of(Wc, SAc, True, u1, np.ascontiguousarray(pose1.C_GB.T), t1)
     return new, StepInfo(iterations=int(it), residual=float(res), evaluation=ev)

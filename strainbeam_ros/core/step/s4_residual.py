@@ -16,6 +16,7 @@ from numba import njit
 
 from . import s1_kinematics as k1
 from . import s2_loads as k2
+from . import s3_aero as k3
 
 System = namedtuple("System", [
     "T",        # (n_eps, nq) modal basis; unused when modal is False
@@ -44,14 +45,14 @@ Work = namedtuple("Work", [
 ])
 
 
-def allocate(L, nq: int, n_body: int) -> Work:
+def allocate(L, nq: int, n_body: int, n_inflow: int = 0) -> Work:
     E = L.el_ds.shape[0]
     K = L.st_el.shape[0]
     Nn = L.n_nodes
     z = np.zeros
     return Work(eps=z((E, 4)), eps_dot=z((E, 4)), G=z((K, 4, 4)), XiO=z((K, 6, 4)), V=z((K, 6)), Vd=z((K, 6)),
                 Gdd=z((K, 4, 4)), Gs=z((E, 4, 4)), XiF=z((E, 6, 4)), Vstart=z((E, 6)), Vdstart=z((E, 6)),
-                hd=z((Nn, 4, 3)), acc0=z((Nn, 4, 3)), f=z(nq + n_body), tw=z((K, 6)), ha=z((Nn, 4, 3)),
+                hd=z((Nn, 4, 3)), acc0=z((Nn, 4, 3)), f=z(nq + n_body + n_inflow), tw=z((K, 6)), ha=z((Nn, 4, 3)),
                 fh=z((Nn, 4, 3)), wr=z((Nn, 6)), Qe=z((E, 4)), Fn=z((Nn, 3)), Mn=z((Nn, 3)), scal=z(4))
 
 
@@ -109,13 +110,15 @@ def _cross(a, b, out):
 
 
 @njit(cache=True)
-def evaluate(L, Sy, X, W, q, qd, beta, C_BG, dynamic, load_scale):
+def evaluate(L, Sy, X, W, q, qd, u, C_BG, dynamic, load_scale, Ae, AI, SA, t):
     """Update the workspace W at a state: kinematics, h_dot, the h accelerations at zero x (J_dot eps_dot
     and the frame-rate terms of B's motion), and f = [T^T (J^T M_h (a0 - g) + K (eps - eps0) + C eps_dot
-    - R_F); J_hb^T M_h (a0 - g) - R_B] (Eq. 8-12, 17).  Returns the force scale |K (eps - eps0)| +
-    |R_F| + |R_B| (projected) the residual is measured against."""
+    - R_F); J_hb^T M_h (a0 - g) - R_B; Eq. 14 without A lambda_dot] (Eq. 8-12, 17); u = (beta, lambda).
+    The strips' loads at zero accelerations (stage 3) enter R_F with the other nodal loads.  Returns the
+    force scale |K (eps - eps0)| + |R_F| + |R_B| (projected) the residual is measured against."""
     Nn = L.n_nodes
     nq = q.shape[0]
+    beta = u[0:Sy.n_body]
     strains(Sy, q, W.eps)
     if dynamic:
         rates(Sy, qd, W.eps_dot)
@@ -185,6 +188,12 @@ def evaluate(L, Sy, X, W, q, qd, beta, C_BG, dynamic, load_scale):
         k2.applied(G, C_BG, X.ap_node, X.ap_weight, X.ap_force, X.ap_moment, X.ap_follower, Fa, Ma)
         W.Fn[:] += load_scale * Fa
         W.Mn[:] += load_scale * Ma
+    if Ae.n_strips:
+        lam = u[Sy.n_body:].reshape(Ae.n_strips, Ae.N)
+        k3.strip_motion(Ae.strip_node, G, W.hd, W.acc0, beta, dynamic, SA)
+        k3.strip_loads(Ae, AI, SA, lam, t, C_BG)
+        k3.lump(Ae.strip_node, Ae.strip_length, SA.F, W.Fn)
+        k3.lump(Ae.strip_node, Ae.strip_length, SA.M, W.Mn)
     wr = np.empty((Nn, 6))
     k2.node_wrench(G, W.Fn, W.Mn, wr, RB)
     Qx = np.empty_like(RF)
@@ -197,6 +206,8 @@ def evaluate(L, Sy, X, W, q, qd, beta, C_BG, dynamic, load_scale):
     project(Sy, tot, W.f)
     for i in range(Sy.n_body):
         W.f[nq + i] = QB[i] - RB[i]
+    if Ae.n_strips:
+        W.f[nq + Sy.n_body:] = SA.r_lam.reshape(-1)
     # the residual's yardstick: the elastic and external forces in balance
     k2.elastic(L.K_el, L.damping, W.eps, L.eps0, W.eps_dot, False, el)
     tmp = np.empty(nq)
@@ -241,6 +252,45 @@ def mass_times(L, Sy, W, x, out):
 
 
 @njit(cache=True)
+def linear(L, Sy, W, Ae, SA, x, out):
+    """Update out = the part of r linear in x = (q_ddot, beta_dot, lambda_dot): the generalized mass, the
+    apparent mass of Eq. 13 and A lambda_dot - c w_dot(x) of Eq. 14, so r(x) = linear(x) + f exactly."""
+    nqb = Sy.K_q.shape[0] + Sy.n_body
+    mass_times(L, Sy, W, x[:nqb], out[:nqb])
+    if Ae.n_strips == 0:
+        return
+    Nn = L.n_nodes
+    nq = Sy.K_q.shape[0]
+    # h accelerations of x (mass_times left the station twists in W.tw)
+    ha = np.empty((Nn, 4, 3))
+    k1.h_rates(W.G[:Nn], W.tw[:Nn], ha)
+    F = np.zeros((Nn, 3))
+    M = np.zeros((Nn, 3))
+    rl = np.empty((Ae.n_strips, Ae.N))
+    k3.linear_loads(Ae, SA, W.G, ha, x[nqb:].reshape(Ae.n_strips, Ae.N), F, M, rl)
+    _minus_generalized(L, Sy, W, F, M, out)
+    out[nqb:] = rl.reshape(-1)
+
+
+@njit(cache=True)
+def _minus_generalized(L, Sy, W, F, M, out):
+    """out[:nq + n_body] -= [T^T J^T; J_hb^T] of nodal loads F, M (Nn,3) in B."""
+    Nn = L.n_nodes
+    nq = Sy.K_q.shape[0]
+    wr = np.empty((Nn, 6))
+    RB = np.zeros(6)
+    k2.node_wrench(W.G, F, M, wr, RB)
+    Q = np.empty_like(W.eps)
+    k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Q)
+    tmp = np.empty(nq)
+    project(Sy, Q, tmp)
+    for i in range(nq):
+        out[i] -= tmp[i]
+    for i in range(Sy.n_body):
+        out[nq + i] -= RB[i]
+
+
+@njit(cache=True)
 def mass_matrix(L, Sy, W, out):
     """Update out (n, n) = the generalized mass by columns of mass_times (exactly the residual's)."""
     n = out.shape[0]
@@ -260,11 +310,68 @@ def mass_matrix(L, Sy, W, out):
 
 
 @njit(cache=True)
-def iteration_matrix(L, Sy, W, gp, bp, out):
-    """Update out = M + g' C + b' K (the structural d r / d x of the sub-iterations, generalized-alpha
-    with dq/dx = b', dq_dot/dx = g'); the derivatives of M and of the loads are left out."""
-    mass_matrix(L, Sy, W, out)
+def iteration_matrix(L, Sy, W, Ae, SA, gp, bp, out):
+    """Update out = d r / d x for the sub-iterations (generalized-alpha: dq/dx = b', dq_dot/dx = du/dx = g'):
+    the columns of `linear` (mass, apparent mass, inflow rows) + g' C + b' K, and with aerodynamics the
+    lift's z_dot damping, the lambda_0 coupling of the loads and the y_dot/b lambda term of Eq. 14.
+    The derivatives of M, of the gyroscopic terms and of the other loads are left out: they set the
+    convergence rate of the sub-iterations, not what they converge to."""
+    n = out.shape[0]
     nq = Sy.K_q.shape[0]
+    nqb = nq + Sy.n_body
+    Nn = L.n_nodes
+    e = np.zeros(n)
+    col = np.empty(n)
+    ha = np.empty((Nn, 4, 3))
+    b, d, rho = Ae.b, Ae.d, Ae.rho
+    for j in range(n):
+        e[j] = 1.0
+        linear(L, Sy, W, Ae, SA, e, col)
+        e[j] = 0.0
+        if Ae.n_strips and j < nq:
+            # z_dot damping of the lift through q_dot = q_dot_pred + g' x: dl/dz_dot = -2 pi rho b y_dot
+            k1.h_rates(W.G[:Nn], W.tw[:Nn], ha)
+            F = np.zeros((Nn, 3))
+            M = np.zeros((Nn, 3))
+            fs = np.zeros((Ae.n_strips, 3))
+            ms = np.zeros((Ae.n_strips, 3))
+            for s in range(Ae.n_strips):
+                k = Ae.strip_node[s]
+                dz = ha[k, 0, 0] * W.G[k, 0, 2] + ha[k, 0, 1] * W.G[k, 1, 2] + ha[k, 0, 2] * W.G[k, 2, 2]
+                dl = -2.0 * np.pi * rho * b * SA.ydot[s] * dz * gp * Ae.span_factor[s]
+                for i in range(3):
+                    fs[s, i] = dl * SA.a1_z[s, i]
+                    ms[s, i] = d * dl * W.G[k, i, 0]
+            k3.lump(Ae.strip_node, Ae.strip_length, fs, F)
+            k3.lump(Ae.strip_node, Ae.strip_length, ms, M)
+            _minus_generalized(L, Sy, W, F, M, col)
+        for i in range(n):
+            out[i, j] = col[i]
     for i in range(nq):
         for j in range(nq):
             out[i, j] += gp * Sy.C_q[i, j] + bp * Sy.K_q[i, j]
+    if Ae.n_strips:
+        N = Ae.N
+        prb2 = np.pi * rho * b * b
+        for s in range(Ae.n_strips):
+            # loads per unit lambda_0 (through lambda = lambda_pred + g' lambda_dot), lambda_0 = 1/2 b^T lambda
+            k = Ae.strip_node[s]
+            lift_l = -2.0 * np.pi * rho * b * SA.ydot[s] * Ae.span_factor[s]
+            mom_l = -prb2 * SA.ydot[s] * Ae.span_factor[s] + d * lift_l
+            F = np.zeros((Nn, 3))
+            M = np.zeros((Nn, 3))
+            fs = np.zeros((Ae.n_strips, 3))
+            ms = np.zeros((Ae.n_strips, 3))
+            for i in range(3):
+                fs[s, i] = lift_l * SA.a1_z[s, i]
+                ms[s, i] = mom_l * W.G[k, i, 0]
+            k3.lump(Ae.strip_node, Ae.strip_length, fs, F)
+            k3.lump(Ae.strip_node, Ae.strip_length, ms, M)
+            g = np.zeros(n)
+            _minus_generalized(L, Sy, W, F, M, g)
+            for m in range(N):
+                c = nqb + s * N + m
+                w = gp * 0.5 * Ae.b_vec[m]
+                for i in range(nqb):
+                    out[i, c] += w * g[i]
+                out[c, c] += gp * SA.ydot[s] / b

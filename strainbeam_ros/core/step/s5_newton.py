@@ -20,7 +20,7 @@ CONVERGED, NOT_CONVERGED, NOT_FINITE = 0, 1, 2
 
 
 @njit(cache=True)
-def step(L, Sy, X, W, t1, h, coeffs, max_it, tol, refresh_it, tangent_max_age,
+def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangent_max_age,
          q, qd, qdd, a, u, u_dot, a_u, zeta, P_B, x_prev, has_prev,
          Sinv, tangent_state, out_x, out_q, out_qd, out_a, out_u, out_au, out_zeta, out_P):
     """Advance one step of size h to t1.  tangent_state = [valid, age, h of the stored S^-1]; updated.
@@ -67,8 +67,8 @@ def step(L, Sy, X, W, t1, h, coeffs, max_it, tol, refresh_it, tangent_max_age,
         if Sy.n_body:
             zeta1, P1 = advance_pose(zeta, P_B, u[0:6], u1[0:6], h)
         C_BG = quat_to_matrix(zeta1).T.copy()
-        fscale = k4.evaluate(L, Sy, X, W, q1, qd1, u1[0:Sy.n_body], C_BG, True, 1.0)
-        k4.mass_times(L, Sy, W, x, r)
+        fscale = k4.evaluate(L, Sy, X, W, q1, qd1, u1, C_BG, True, 1.0, Ae, AI, SA, t1)
+        k4.linear(L, Sy, W, Ae, SA, x, r)
         nr = 0.0
         nf = 0.0
         for i in range(n):
@@ -78,7 +78,7 @@ def step(L, Sy, X, W, t1, h, coeffs, max_it, tol, refresh_it, tangent_max_age,
         if it == 1:
             scale_f = max(np.sqrt(nr), np.sqrt(nf), fscale, 1e-300)
         if stale:
-            k4.iteration_matrix(L, Sy, W, gp, bp, S)
+            k4.iteration_matrix(L, Sy, W, Ae, SA, gp, bp, S)
             Sinv[:, :] = np.linalg.inv(S)
             stale = False
             fresh = True
