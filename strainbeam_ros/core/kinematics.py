@@ -145,16 +145,10 @@ def h_rates(G: np.ndarray, twist: np.ndarray) -> np.ndarray:
 
 def h_wrench(G: np.ndarray, f_h: np.ndarray) -> np.ndarray:
     """Wrench (moment; force) about B's origin of forces f_h (K, 12) conjugate to h at frames G:
-    f . delta h = delta theta . (p x f_p + sum_a w_a x f_a) + delta v . f_p."""
-    f = f_h.reshape(-1, 4, 3)
-    U = np.concatenate([G[:, None, 0:3, 3], np.swapaxes(G[:, 0:3, 0:3], 1, 2)], axis=1)
-    ux, uy, uz = U[:, :, 0], U[:, :, 1], U[:, :, 2]
-    fx, fy, fz = f[:, :, 0], f[:, :, 1], f[:, :, 2]
-    out = np.empty((f.shape[0], 6))
-    out[:, 0] = (uy * fz - uz * fy).sum(axis=1)
-    out[:, 1] = (uz * fx - ux * fz).sum(axis=1)
-    out[:, 2] = (ux * fy - uy * fx).sum(axis=1)
-    out[:, 3:6] = f[:, 0]
+    f . delta h = delta theta . (p x f_p + sum_a w_a x f_a) + delta v . f_p (step.s1_kinematics.h_wrench)."""
+    from .step.s1_kinematics import h_wrench as kernel
+    out = np.empty((G.shape[0], 6))
+    kernel(np.ascontiguousarray(G, float), np.ascontiguousarray(f_h, float).reshape(-1, 4, 3), out)
     return out
 
 
@@ -185,16 +179,13 @@ def h_vector(G: np.ndarray) -> np.ndarray:
 
 
 def angular_rate(R: np.ndarray, axis_rates: np.ndarray) -> np.ndarray:
-    """omega (K, 3) of rigidly rotating frames from their axis rates: omega = 1/2 sum_a w_a x w_a_dot.
-
-    R (K, 3, 3) has columns w_x, w_y, w_z; axis_rates (K, 3, 3) rows are w_x_dot, w_y_dot, w_z_dot
-    (the axis part of h rates).  Applied to axis accelerations it gives omega_dot exactly: the
-    omega x (omega x w) terms cancel in the sum.
-    """
-    # sum_a w_a x w_a_dot = axial vector of the skew part of M = R @ axis_rates (M_jk = sum_a w_a,j w_a_dot,k):
-    # one batched 3x3 product instead of three np.cross calls (a hot path)
-    M = R @ axis_rates
-    return 0.5 * np.stack([M[:, 1, 2] - M[:, 2, 1], M[:, 2, 0] - M[:, 0, 2], M[:, 0, 1] - M[:, 1, 0]], axis=1)
+    """omega (K, 3) of rigidly rotating frames from their axis rates: omega = 1/2 sum_a w_a x w_a_dot
+    (step.s3_aero.angular_rate per frame).  R (K, 3, 3) has columns w_x, w_y, w_z; axis_rates (K, 3, 3)
+    rows are w_x_dot, w_y_dot, w_z_dot.  Applied to axis accelerations it gives omega_dot exactly."""
+    from .step.s3_aero import angular_rates
+    out = np.empty((R.shape[0], 3))
+    angular_rates(np.ascontiguousarray(R, float), np.ascontiguousarray(axis_rates, float), out)
+    return out
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -300,78 +300,6 @@ def body_jacobian(k: Kinematics) -> np.ndarray:
     return kin.h_rates(k.G, np.broadcast_to(tw, (k.G.shape[0], 6, 6))).reshape(-1, 6)
 
 
-def frame_rate_acceleration(k: Kinematics, v_B: np.ndarray, w_B: np.ndarray) -> np.ndarray:
-    """Terms of the inertial acceleration of h due to the motion of B (the H_hb and
-    J_dot_hb parts of Eq. 9): omega x (omega x x) + 2 omega x x_dot for every h component,
-    plus omega x v_B on positions.  (12 Nn,)"""
-    Nn = k.G.shape[0]
-    h = kin.h_vector(k.G).reshape(Nn, 4, 3)
-    hd = k.h_dot_rel.reshape(Nn, 4, 3)
-    w = np.asarray(w_B, float)
-    acc = np.cross(w, np.cross(w, h)) + 2.0 * np.cross(w, hd)
-    acc[:, 0] += np.cross(w, v_B)
-    return acc.reshape(-1)
-
-
-def gravity_stack(Nn: int, g_B: np.ndarray) -> np.ndarray:
-    out = np.zeros((Nn, 4, 3))
-    out[:, 0] = g_B
-    return out.reshape(-1)
-
-
-def external_loads(asm: Assembly, k: Kinematics, t: float, C_BG: np.ndarray,
-                   extra_dist: tuple[np.ndarray, np.ndarray] | None = None,
-                   scale: float = 1.0):
-    """Generalized external forces (Eq. 12) from point and distributed loads.
-
-    Returns (R_F (n_eps,), R_B (6,)): R_B is the resultant force and moment about
-    the B origin, resolved in B.  Dead loads are given in G, follower loads in the
-    local w frame of the station.  `extra_dist` adds nodal (force, moment) per unit
-    length resolved in B (aerodynamics will use this).
-    """
-    n = asm.n_eps
-    R_F = np.zeros(n)
-    R_B = np.zeros(6)
-    for pl, (G, Jp, Jt) in zip(asm.point_loads, k.stations):
-        f = scale * pl.time(t)
-        if f == 0.0:
-            continue
-        R = G[0:3, 0:3] if pl.follower else C_BG
-        F = R @ (f * np.asarray(pl.force))
-        Mo = R @ (f * np.asarray(pl.moment))
-        R_F += Jp.T @ F + Jt.T @ Mo
-        R_B[0:3] += F
-        p = G[0:3, 3]
-        R_B[3:6] += (p[1] * F[2] - p[2] * F[1], p[2] * F[0] - p[0] * F[2], p[0] * F[1] - p[1] * F[0])
-        R_B[3:6] += Mo
-    if not asm.distributed_loads and extra_dist is None:
-        return R_F, R_B
-    Nn = asm.n_nodes
-    fn = np.zeros((Nn, 3))
-    mn = np.zeros((Nn, 3))
-    for dl, w in zip(asm.distributed_loads, asm.dist_weights):
-        f = scale * dl.time(t)
-        if f == 0.0:
-            continue
-        if dl.follower:
-            fn += w[:, None] * np.einsum("kij,j->ki", k.G[:, 0:3, 0:3], f * np.asarray(dl.force))
-            mn += w[:, None] * np.einsum("kij,j->ki", k.G[:, 0:3, 0:3], f * np.asarray(dl.moment))
-        else:
-            fn += w[:, None] * (C_BG @ (f * np.asarray(dl.force)))
-            mn += w[:, None] * (C_BG @ (f * np.asarray(dl.moment)))
-    if extra_dist is not None:
-        fn = fn + extra_dist[0]
-        mn = mn + extra_dist[1]
-    if np.any(fn) or np.any(mn):
-        # B^F F^dist, B^M M^dist: loads vary linearly between nodes like h does.
-        Fw = asm.W_lin @ fn
-        Mw = asm.W_lin @ mn
-        Q, QB = node_loads_generalized(k, Fw, Mw)
-        R_F += Q
-        R_B += QB
-    return R_F, R_B
-
-
 def node_loads_generalized(k: Kinematics, F: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Generalized forces (J_pe^T F + J_theta_e^T M, and the resultant (force; moment) about B's
     origin) of nodal forces F and moments M (Nn, 3), resolved in B: one wrench (M + p x F; F) per node."""
@@ -391,25 +319,3 @@ class AppliedLoad:
     force: tuple = (0.0, 0.0, 0.0)
     moment: tuple = (0.0, 0.0, 0.0)
     follower: bool = False
-
-
-def applied_node_loads(asm: Assembly, k: Kinematics, C_BG: np.ndarray, loads) -> tuple[np.ndarray, np.ndarray]:
-    """Nodal forces and moments (Nn, 3) in B of point loads at arbitrary s: shared between the two
-    nodes around s with the linear weights h is interpolated with (the consistent load vector of the
-    mass model), so a load moving along the span does work continuously."""
-    Nn = asm.n_nodes
-    F = np.zeros((Nn, 3))
-    M = np.zeros((Nn, 3))
-    for ld in loads:
-        ch = asm.chains[ld.member]
-        half = 0.5 * ch.ds
-        x = min(max(ld.s / half, 0.0), ch.n_nodes - 1.0)
-        a = min(int(np.floor(x)), ch.n_nodes - 2)
-        wb = x - a
-        for node, w in ((asm.node_offsets[ld.member] + a, 1.0 - wb), (asm.node_offsets[ld.member] + a + 1, wb)):
-            if w == 0.0:
-                continue
-            R = k.G[node, 0:3, 0:3] if ld.follower else C_BG
-            F[node] += w * (R @ np.asarray(ld.force, float))
-            M[node] += w * (R @ np.asarray(ld.moment, float))
-    return F, M

@@ -281,7 +281,7 @@ def step_inputs_arrays(system: "BeamSystem", t: float, inputs: dict | None):
     ap_m = np.zeros((n_ap, 3))
     ap_fo = np.zeros(n_ap, np.bool_)
     for i, ld in enumerate(applied or ()):
-        # shared between the two nodes around s with h's linear weights (structure.applied_node_loads)
+        # shared between the two nodes around s with h's linear weights
         ch = asm.chains[ld.member]
         half = 0.5 * ch.ds
         x = min(max(ld.s / half, 0.0), ch.n_nodes - 1.0)

@@ -71,6 +71,13 @@ def angular_rate(R, axis_rates, out):
 
 
 @njit(cache=True)
+def angular_rates(R, axis_rates, out):
+    """out (K,3): angular_rate of each of K frames R (K,3,3) with axis rates (K,3,3)."""
+    for k in range(R.shape[0]):
+        angular_rate(R[k], axis_rates[k], out[k])
+
+
+@njit(cache=True)
 def strip_motion(strip_node, G, hd, acc, beta, dynamic, S):
     """Update the strips' motion in S (R, p, v, om, acc, omd) from node frames G (Nn,4,4), h rates hd and
     h accelerations acc (Nn,4,3) relative to B, and the body velocities beta (6 or 0,) (inertial)."""
