@@ -7,17 +7,17 @@ import sys
 import time
 
 import numpy as np
-import pytest
 
-rclpy = pytest.importorskip("rclpy")
+from graph_helpers import domain as graph_domain
+from ros_required import require_ros
+
+rclpy = require_ros()
+import rclpy.executors  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from strainbeam_ros.io import rerun_view as rv  # noqa: E402
 
 STEPS = 20
-
-
-def _domain():
-    return 20 + (os.getpid() + int(time.time() * 1000)) % 200
 
 
 def _env(domain, tmp_path):
@@ -50,20 +50,34 @@ def _times(batches):
 
 
 def test_a_solver_run_streams_into_the_saved_recording(tmp_path):
-    domain = _domain()
+    domain = graph_domain()
     env = _env(domain, tmp_path)
     out = tmp_path / "live.rrd"
     bridge = _node("strainbeam_ros.ros.rerun_bridge", env, f"save:={out}", "spawn:=false",
                    "case:=cantilever_1m", "overrides:=['structure.elements=4']")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
     try:
-        # the bridge's beam/poses subscription is what the solver waits for
+        # the probe hears /clock only (the bridge does not subscribe it); the solver holds its first
+        # publish until the bridge's beam/poses subscription and a subscriber of every other topic
+        # (the bridge's beam/state and body/odom, the probe's /clock) are matched on its side
+        probe = rclpy.create_node("probe", context=ctx)
+        clocks = []
+        probe.create_subscription(Clock, "/clock", clocks.append, 100)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(probe)
         solver = _node("strainbeam_ros.ros.solver_node", env, "case:=cantilever_1m",
-                       "overrides:=['structure.elements=4']", f"duration:={STEPS * 1e-3}", "wait_for_subscribers:=1")
+                       "overrides:=['structure.elements=4']", f"duration:={STEPS * 1e-3}", "wait_for_subscribers:=1",
+                       "wait_for_all_topics:=true")
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and len(clocks) < STEPS + 1:
+            ex.spin_once(timeout_sec=0.05)
         assert solver.wait(timeout=60) == 0, solver.stdout.read()
-        time.sleep(1.0)  # a few flushes
+        assert len(clocks) == STEPS + 1, (len(clocks), solver.stdout.read())  # the last step reached this host
     finally:
         bridge.send_signal(signal.SIGINT)
         text = bridge.communicate(timeout=30)[0]
+        rclpy.shutdown(context=ctx)
     assert bridge.returncode == 0, text
     assert "streaming to file" in text and f"{STEPS + 1} beam samples sent" in text, text
     r = subprocess.run([rv.viewer_binary(), "rrd", "verify", str(out)], capture_output=True, text=True, env=env,
@@ -83,7 +97,7 @@ def test_a_solver_run_streams_into_the_saved_recording(tmp_path):
 
 
 def test_bad_parameters_are_one_line_exit_2(tmp_path):
-    env = _env(_domain(), tmp_path)
+    env = _env(graph_domain(), tmp_path)
     for params, why in ((["spawn:=false"], "nothing to stream to"),
                         (["spawn:=false", f"save:={tmp_path / 'x.rrd'}", "strain:=bogus"], "parameter strain"),
                         (["spawn:=false", f"save:={tmp_path / 'x.rrd'}", "case:=no_such_case"], "no_such_case")):
@@ -110,7 +124,7 @@ def test_beam_poses_stand_in_only_without_beam_state(tmp_path, monkeypatch):
         return m
 
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=_domain())
+    rclpy.init(context=ctx, domain_id=graph_domain())
     try:
         node = rb.RerunBridge(context=ctx, save=str(tmp_path / "a.rrd"), spawn=False)
         node._on_poses(poses(0))
