@@ -46,6 +46,10 @@ def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
             ex.spin_once(timeout_sec=0.05)
         for _ in range(60):
             ex.spin_once(timeout_sec=0.02)
+        # the aero node's states reach the probe once they have discovered each other (transient-local)
+        t_end = time.monotonic() + 30.0
+        while aero and len(aero_states) < len(tips) - 2 and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
         code = solver.wait(timeout=30)
         out = solver.stdout.read()
         return code, out, tips, aero_states
