@@ -10,6 +10,9 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 "$ROOT/scripts/bootstrap.sh"
 export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
+# compile the step kernels once (about a minute on a fresh checkout; cached afterwards), so that
+# no node waits on the compiler mid-run
+"$ROOT/.venv/bin/python" -m strainbeam_ros.core.step.warmup >&2
 # keep the demo graph on this host unless the caller chose otherwise
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 OUT="runs/hale_wing_aero-$(date +%Y%m%d-%H%M%S)"

@@ -5,6 +5,10 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 "$ROOT/scripts/bootstrap.sh"
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
+# Compile the step kernels once for the whole suite (about a minute on a fresh checkout, cached in
+# __pycache__ afterwards): every test process and node then loads them instead of compiling.
+"$ROOT/.venv/bin/python" -m strainbeam_ros.core.step.warmup >&2
 # Jazzy does not type-check message fields unless asked to.
 export ROS_PYTHON_CHECK_FIELDS=1
 # Keep DDS discovery on this host; a per-run domain (overridable) keeps
