@@ -4,7 +4,6 @@ A probe in this process subscribes raw (the bytes as they travel) with message i
 publisher's send time (`source_timestamp`) gives the player's order and timing, and the
 arrival time gives what a subscriber sees.
 """
-import itertools
 import os
 import signal
 import statistics
@@ -14,7 +13,10 @@ import time
 
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+from graph_helpers import domain as _domain
+from ros_required import require_ros
+
+rclpy = require_ros()
 from geometry_msgs.msg import Pose, PoseArray  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
@@ -35,14 +37,7 @@ TYPES = {"/strain_gauges": StrainGaugeArray, "/beam/poses": PoseArray, "/clock":
 PLAYER = "/strainbeam_player"
 
 
-_DOMAINS = itertools.count()
 _PROCS = []  # every process a test started, ended at its teardown
-
-
-def _domain():
-    """A DDS domain for one test: the project's other DDS tests draw theirs from 20..219 (and may run
-    at the same time), these take 220..232, distinct within a run."""
-    return 220 + (os.getpid() + next(_DOMAINS)) % 13
 
 
 @pytest.fixture(autouse=True)
@@ -333,7 +328,10 @@ def test_topics_start_offset_loop_clock_and_qos(bag):
         # paused: the clock still ticks, at the start time (bag start + offset)
         n = len(probe.got)
         probe.spin(0.4)
-        assert 10 <= len([g for g in probe.got[n:] if g[0] == "/clock"]) <= 30  # 50 Hz x 0.4 s = 20
+        paused = [g[2] for g in probe.got[n:] if g[0] == "/clock"]
+        assert 16 <= len(paused) <= 24  # 50 Hz x 0.4 s = 20, give or take the window's edges
+        # the player's own send times: 20 ms apart
+        assert statistics.median(b - a for a, b in zip(paused, paused[1:])) == pytest.approx(20 * MS, rel=0.05)
         clocks = [g for g in probe.got if g[0] == "/clock"]
         assert {c[1] for c in clocks} == {wire(serialize_message(rn.clock_message(T0 + 1_500 * MS)))}
         assert [g for g in probe.got if g[0] != "/clock"] == []
@@ -357,7 +355,11 @@ def test_topics_start_offset_loop_clock_and_qos(bag):
     end = recorded[-1][1]  # the bag's last log time
     assert [t for t in ns if not T0 + 1_500 * MS <= t <= end] == []  # bag times of the played part
     assert any(b < a for a, b in zip(ns, ns[1:]))  # it went back at the loop
-    assert 35 <= len(ns) / 1.4 <= 65  # about 50 Hz, not the recorded 100 Hz
+    # 50 Hz by the player's send times (not the recorded 100 Hz), over the whole played part
+    sent = sorted(g[2] for g in got if g[0] == "/clock")
+    assert statistics.median(b - a for a, b in zip(sent, sent[1:])) == pytest.approx(20 * MS, rel=0.05)
+    assert (len(sent) - 1) / ((sent[-1] - sent[0]) * 1e-9) == pytest.approx(50.0, rel=0.1)
+    assert 1.4 * 50 * 0.8 <= len(ns) <= 1.4 * 50 * 1.2
 
 
 @pytest.mark.parametrize("argv, words", [
@@ -441,7 +443,7 @@ def test_a_controller_re_runs_against_a_recorded_flight(tmp_path):
         bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
         for k in range(101):
             t = T0 + k * 10 * MS
-            eps = 3e-4 + 1e-3 * math.sin(2 * math.pi * 1.3 * k * 0.01)
+            eps = 3e-4 + 4e-3 * math.sin(2 * math.pi * 1.3 * k * 0.01)  # drives the flap past its limits
             bag.write("/strain_gauges/root_torsion", t,
                       serialize_message(_stamp(StrainGauge(name="root_torsion", strain=eps, true_strain=eps,
                                                            valid=True), t)))
@@ -472,3 +474,8 @@ def test_a_controller_re_runs_against_a_recorded_flight(tmp_path):
         expected.append(delta)
     assert [c.position[0] for c in commands] == pytest.approx(expected, abs=1e-15)
     assert any(abs(d) > 1e-3 for d in expected)  # the law did act
+    # independently of the law's code: -K (eps - eps_bar) reaches +-0.4 rad here, and the commands
+    # stop at the documented 0.2 rad limit on both sides
+    pos = [c.position[0] for c in commands]
+    assert max(pos) == 0.2 and min(pos) == -0.2
+    assert sum(p == 0.2 for p in pos) >= 5 and sum(p == -0.2 for p in pos) >= 5
