@@ -15,7 +15,9 @@ import numpy as np
 import pytest
 import yaml
 
-rclpy = pytest.importorskip("rclpy")
+from ros_required import require_ros  # noqa: E402
+
+rclpy = require_ros()
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from strainbeam_ros import cli  # noqa: E402

@@ -4,7 +4,9 @@ import math
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy")
+from ros_required import require_ros  # noqa: E402
+
+require_ros()
 from geometry_msgs.msg import Vector3, Vector3Stamped  # noqa: E402
 from strainbeam_msgs.msg import ExternalLoad, ExternalLoadArray  # noqa: E402
 

@@ -4,7 +4,9 @@ node's states, and the coupling protocol's jacobian survives the REP-103 convers
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy")
+from ros_required import require_ros  # noqa: E402
+
+require_ros()
 from rclpy.serialization import deserialize_message  # noqa: E402
 
 from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
