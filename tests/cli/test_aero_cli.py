@@ -39,7 +39,8 @@ def test_flutter_without_aero_is_an_error(repo_root):
 
 def test_static_and_simulate_include_aero(repo_root):
     st = ok_json(run_cli(repo_root, "static", "hale_wing_aero", "--json"))
-    assert st["tip"]["displacement"][2] > 3.0  # 25 m/s, 2 deg: large upward deflection
+    # 25 m/s, 2 deg: the static aeroelastic tip of README / docs (4.4125 m up, a quarter of the span)
+    assert st["tip"]["displacement"][2] == pytest.approx(4.4125, rel=0.005)
     sim = ok_json(run_cli(repo_root, "simulate", "hale_wing_aero", "--duration", "0.05", "--json"))
     assert sim["steps"] == 5 and len(sim["tip_velocity"]) == 6
     # starts from the static aeroelastic state

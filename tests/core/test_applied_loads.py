@@ -34,5 +34,8 @@ def test_dead_and_follower_loads_differ_as_the_beam_rotates(beam):
     dead = [stc.AppliedLoad(0, 1.0, force=(0.0, 0.0, 50.0))]
     follow = [stc.AppliedLoad(0, 1.0, force=(0.0, 0.0, 50.0), follower=True)]
     zd, zf = _tip_z(case, system, dead), _tip_z(case, system, follow)
-    # a follower force stays normal to the bent tip and bends it further than the vertical dead one
-    assert zf > zd * 1.02
+    # a follower force stays normal to the bent tip and bends it further than the vertical dead one,
+    # as much as the elasticas by shooting say (EI = 50 N m^2, 1 m: 0.30172 m dead, 0.32064 m follower)
+    from test_statics import _elastica_tip
+    assert zd == pytest.approx(-_elastica_tip(50.0)[1], rel=2e-3)
+    assert zf == pytest.approx(-_elastica_tip(50.0, follower=True)[1], rel=2e-3)

@@ -63,6 +63,11 @@ def test_free_free_beam_drops_six_rigid_modes_and_matches_free_free_theory():
     # the rigid-body eigenvalues really are zero: K annihilates rigid motion, M_BB is the 6x6 rigid inertia
     M = modal.mass_matrix(asm, asm.eps0)
     assert np.linalg.matrix_rank(M) == M.shape[0]
+    # ... and that body block is the rigid 6 m rod's, written out (B origin at mid-span = the c.g.):
+    # m = 0.1 kg/m x 6 m; I_x = I_t L; I_y = I_f L + m L^3 / 12; I_z = I_e L + m L^3 / 12 (Table 1)
+    m, L = 0.1, 6.0
+    rigid = np.diag([m * L] * 3 + [1.3e-4 * L, 5e-6 * L + m * L**3 / 12, 1.25e-4 * L + m * L**3 / 12])
+    np.testing.assert_allclose(M[-6:, -6:], rigid, rtol=0, atol=1e-9)
 
 
 def test_modes_about_a_deformed_state_use_the_deformed_inertia():

@@ -75,7 +75,11 @@ def test_tip_force_matches_shooting_solution_of_the_elastica(follower):
 def test_follower_and_dead_tip_forces_differ():
     dead = _solve(cantilever(20, loads=[tip_load((0, 0, -50.0))]), load_steps=2)
     fol = _solve(cantilever(20, loads=[tip_load((0, 0, -50.0), follower=True)]), load_steps=2)
-    assert abs(fol.kin.p[-1][2]) > abs(dead.kin.p[-1][2]) + 0.01
+    # by as much as the two elasticas do (shooting: -0.30172 m dead, -0.32064 m follower)
+    z_dead, z_fol = _elastica_tip(50.0)[1], _elastica_tip(50.0, follower=True)[1]
+    assert dead.kin.p[-1][2] == pytest.approx(z_dead, rel=2e-3)  # 20 elements: 5e-4, 6e-4
+    assert fol.kin.p[-1][2] == pytest.approx(z_fol, rel=2e-3)
+    assert fol.kin.p[-1][2] - dead.kin.p[-1][2] == pytest.approx(z_fol - z_dead, rel=0.02)  # 0.2 %
 
 
 def test_small_uniform_gravity_load_matches_euler_bernoulli():
@@ -91,8 +95,11 @@ def test_coupled_stiffness_couples_bending_and_twist():
     Kc[1, 2] = Kc[2, 1] = 30.0  # bend-twist coupling
     sec = dataclasses.replace(TABLE1, stiffness=Kc)
     r = _solve(cantilever(10, section=sec, loads=[tip_load((0, 0, 1.0))]))
-    twist = r.eps[1::4]
-    assert np.all(np.abs(twist) > 1e-4)
+    # linear regime: the bending moment P (L - s) and no torque give [kx, ky] = K^-1 [0, -P (L - s)]
+    s = (np.arange(10) + 0.5) * 0.1  # element middles
+    det = 80.0 * 50.0 - 30.0**2
+    np.testing.assert_allclose(r.eps[2::4], -80.0 / det * (1.0 - s), rtol=1e-3)
+    np.testing.assert_allclose(r.eps[1::4], 30.0 / det * (1.0 - s), rtol=1e-3)
     r0 = _solve(cantilever(10, loads=[tip_load((0, 0, 1.0))]))
     assert np.all(np.abs(r0.eps[1::4]) < 1e-10)
 

@@ -93,7 +93,7 @@ def test_drag_is_the_square_form_and_finite_at_zero_speed():
     np.testing.assert_allclose(dd, -2 * np.pi * RHO * B * (zd + d * ad + l0) ** 2)
     l, m, _ = midchord_loads(RHO, B, d, 0.0, zd, ad, zdd, add, l0)
     np.testing.assert_allclose(l, np.pi * RHO * B * B * (-zdd - d * add))  # ydot = 0: only apparent mass
-    assert np.all(np.isfinite(m))
+    np.testing.assert_allclose(m, np.pi * RHO * B * B * (-B * B / 8 * add))  # and its pitch-inertia moment
 
 
 def test_reference_axis_transfer_eq15():
