@@ -342,9 +342,14 @@ def test_view_web_serves_on_loopback_only_and_stops_on_sigint(bag, tmp_path, rer
         out = proc.communicate(timeout=30)[0]
     assert proc.returncode == 0, out
     assert "web viewer at http://127.0.0.1:" in out
-    time.sleep(0.5)
-    listening = subprocess.run(["ss", "-ltnH"], capture_output=True, text=True).stdout
-    assert not [ln for ln in listening.splitlines() if ln.split()[3].endswith(f":{web}")]  # the server is gone
+    def still_listening():
+        out = subprocess.run(["ss", "-ltnH"], capture_output=True, text=True).stdout
+        return [ln for ln in out.splitlines() if ln.split()[3].endswith(f":{web}")]
+
+    t_end = time.monotonic() + 10  # the viewer child may take a moment to close its socket
+    while still_listening() and time.monotonic() < t_end:
+        time.sleep(0.05)
+    assert not still_listening()  # the server is gone
 
 
 def test_view_streams_to_the_running_native_viewer(bag, tmp_path, rerun_env):
