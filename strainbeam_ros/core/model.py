@@ -71,18 +71,17 @@ class TimeFunction:
     duration: float = 0.0  # s (ramp time)
 
     def __call__(self, t: float) -> float:
-        if self.kind == "constant":
-            return 1.0
-        if t < self.start:
-            return 0.0
-        tau = t - self.start
-        if self.kind == "sine":
-            return float(np.sin(self.frequency * tau + self.phase))
-        if self.kind == "step":
-            return 1.0
-        if self.kind == "ramp":
-            return 1.0 if self.duration <= 0 else float(min(1.0, tau / self.duration))
-        raise ValueError(self.kind)
+        from .step.s2_loads import time_factor
+        return float(time_factor(*self.row, float(t)))
+
+    @property
+    def row(self) -> tuple:
+        """(kind code, frequency, phase, start, duration) as the compiled step takes it."""
+        from .step.s2_loads import TIME_KINDS
+        if self.kind not in TIME_KINDS:
+            raise ValueError(self.kind)
+        return (TIME_KINDS.index(self.kind), float(self.frequency), float(self.phase), float(self.start),
+                float(self.duration))
 
 
 @dataclass(frozen=True)

@@ -178,9 +178,9 @@ def initial(system: BeamSystem, case: Case) -> ga.State:
 def trajectory(system: BeamSystem, state: ga.State, dt: float, n_steps: int,
                params: ga.AlphaParams) -> Iterator[tuple[ga.State, ga.StepInfo]]:
     """Generator over steps; raises integrators.ConvergenceError where it stops."""
-    from .aero.partitioned import PartitionedSystem, commit, step_inputs
-
-    partitioned = isinstance(system, PartitionedSystem)
+    partitioned = hasattr(system, "provider")  # aero.partitioned.PartitionedSystem, imported only then
+    if partitioned:
+        from .aero.partitioned import commit, step_inputs
     for _ in range(n_steps):
         inputs = step_inputs(None, state.index + 1, dt) if partitioned else None
         state, info = ga.step(system, state, dt, params, inputs)
@@ -193,20 +193,34 @@ def outputs(system: BeamSystem, s: ga.State, tip_node: int, ev=None):
     """(evaluation, node positions in G, tip velocity in G) at a state; reuses `ev` when given."""
     if ev is None:
         ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
-    C = s.pose.C_GB
-    nodes_G = s.pose.P_B + ev.kin.p @ C.T
-    hd = ev.kin.h_dot_rel.reshape(-1, 4, 3)
-    v_tip = hd[tip_node, 0]
-    if system.n_body:
-        v_tip = v_tip + s.u[0:3] + np.cross(s.u[3:6], ev.kin.p[tip_node])
-    return ev, nodes_G, C @ v_tip
+    nodes_G, vec, _ = _recorded(system, s, tip_node, ev)
+    return ev, nodes_G, vec[6:9]
+
+
+def _recorded(system, s: ga.State, tip_node: int, ev, ref=None):
+    """(nodes in G, the 18 recorded numbers of step.s6_run.outputs, energy) of an evaluated state."""
+    from .step.s6_run import outputs as kernel
+    L, Sy, _, _ = system._arrays
+    nodes = np.empty((system.asm.n_nodes, 3))
+    vec = np.empty(18)
+    ref = np.zeros(3) if ref is None else ref
+    energy = kernel(L, Sy, ev.work, np.ascontiguousarray(s.u, float), np.asarray(s.pose.zeta, float),
+                    np.asarray(s.pose.P_B, float), int(tip_node), np.asarray(ref, float), nodes, vec)
+    return nodes, vec, float(energy)
+
+
+def _compiled_run(system) -> bool:
+    """A run the compiled block loop can take: the system's own aerodynamics (or none), no free flight
+    with aerodynamics, no partitioned coupling."""
+    return type(system) is BeamSystem and not (system.aero is not None and system.n_body)
 
 
 def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: float | None = None,
              progress: Callable[[float], None] | None = None, record_nodes: bool = True,
              on_step: Callable[[ga.State, ga.StepInfo | None], None] | None = None) -> TransientResult:
     """The transient loop.  `on_step(state, info)` sees every state (info None for the initial one),
-    e.g. to write it to a bag; an exception it raises stops the run."""
+    e.g. to write it to a bag; an exception it raises stops the run.  Without `on_step` the steps run in
+    compiled blocks (step.s6_run.run), `progress` being told between blocks."""
     tr = case.transient
     duration = tr.duration if duration is None else duration
     dt = tr.dt if dt is None else dt
@@ -217,36 +231,94 @@ def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: 
     tip = system.asm.tip_node(case.tip_member)
     ref = stc.kinematics(system.asm, system.asm.eps0).p[tip]
 
-    def record(s: ga.State, iters: int, ev=None):
-        ev, nodes_G, v_tip = outputs(system, s, tip, ev)
-        res.t.append(s.t)
-        res.tip_position.append(nodes_G[tip])
-        res.tip_displacement.append(nodes_G[tip] - (s.pose.P_B + s.pose.C_GB @ ref))
-        res.tip_velocity.append(v_tip)
+    def keep(t, nodes, vec, energy, eps, u, iters):
+        res.t.append(t)
+        res.tip_position.append(vec[0:3])
+        res.tip_displacement.append(vec[3:6])
+        res.tip_velocity.append(vec[6:9])
         if record_nodes:
-            res.nodes.append(nodes_G)
-        res.eps.append(ev.eps)
+            res.nodes.append(nodes)
+        res.eps.append(eps)
         res.iterations.append(iters)
-        res.energy.append(system.kinetic_energy(ev, s.u) + system.strain_energy(ev.eps))
+        res.energy.append(energy)
         if system.n_body:
-            res.body_velocity.append(s.pose.C_GB @ s.u[0:3])
-            res.body_position.append(s.pose.P_B.copy())
-            res.momentum.append(system.linear_momentum_G(ev, s.u, s.pose))
+            res.body_velocity.append(vec[9:12])
+            res.body_position.append(vec[15:18])
+            res.momentum.append(vec[12:15])
+
+    def record(s: ga.State, iters: int, ev=None):
+        if ev is None:
+            ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
+        nodes, vec, energy = _recorded(system, s, tip, ev, ref)
+        keep(s.t, nodes, vec, energy, ev.eps.copy(), s.u, iters)
 
     s = initial(system, case)
     record(s, 0)
     if on_step is not None:
         on_step(s, None)
     try:
-        for s, info in trajectory(system, s, dt, n_steps, params):
-            res.steps += 1
-            if s.index % tr.output_every == 0:
-                record(s, info.iterations, info.evaluation)
-            if on_step is not None:
-                on_step(s, info)
-            if progress is not None:
-                progress(s.t / duration)
+        if on_step is None and _compiled_run(system):
+            _run_blocks(system, case, s, dt, n_steps, params, tip, ref, record_nodes, res, keep, progress,
+                        duration)
+        else:
+            for s, info in trajectory(system, s, dt, n_steps, params):
+                res.steps += 1
+                if s.index % tr.output_every == 0:
+                    record(s, info.iterations, info.evaluation)
+                if on_step is not None:
+                    on_step(s, info)
+                if progress is not None:
+                    progress(s.t / duration)
     except ga.ConvergenceError as e:
         res.error = str(e)
     res.wall_time_s = _time.perf_counter() - wall0
     return res
+
+
+def _run_blocks(system, case, s: ga.State, dt, n_steps, params, tip, ref, record_nodes, res, keep, progress,
+                duration, block: int = 2000):
+    """The steps of `simulate` in compiled blocks (a multiple of the output cadence long, so the records
+    fall where the per-step loop puts them); raises ga.ConvergenceError where it stops."""
+    from .step.s6_run import run
+    from .system import step_inputs_arrays
+
+    L, Sy, _, Ae = system._arrays
+    W, SA = system.workspace, system.strip_workspace
+    every = case.transient.output_every
+    block = every * max(1, block // every)
+    rows = np.array([ld.time.row for ld in (*system.asm.point_loads, *system.asm.distributed_loads)],
+                    float).reshape(-1, 5)
+    X = step_inputs_arrays(system, s.t + dt, None)
+    nq, nu = system.nq, system.nu
+    q, qd, qdd, a = (np.array(v, float) for v in (s.q, s.qd, s.qdd, s.a))
+    u, u_dot, a_u = (np.array(v, float) for v in (s.u, s.u_dot, s.a_u))
+    zeta, P_B = np.array(s.pose.zeta, float), np.array(s.pose.P_B, float)
+    x_prev = np.zeros(nq + nu)
+    tan = ga._CompiledTangent(nq + nu)
+    has_prev = False
+    done = 0
+    Nn = system.asm.n_nodes
+    while done < n_steps:
+        m = min(block, n_steps - done)
+        t0 = s.t + done * dt
+        AI = system.aero_inputs(t0 + m * dt, None)  # turbulence samples cover the whole block
+        R = m // every + 1
+        out_t, out_it, out_e = np.zeros(R), np.zeros(R, np.int64), np.zeros(R)
+        out_vec, out_eps, out_u = np.zeros((R, 18)), np.zeros((R, system.asm.n_eps)), np.zeros((R, nu))
+        out_nodes = np.zeros((R if record_nodes else 1, Nn, 3))
+        steps, status, r, rec = run(
+            L, Sy, X, W, Ae, AI, SA, float(t0), float(dt), int(m), int(every), np.array(params.coefficients),
+            params.max_iterations, params.tolerance, params.tangent_refresh_iterations,
+            float(params.tangent_max_age), rows, q, qd, qdd, a, u, u_dot, a_u, zeta, P_B, x_prev, has_prev,
+            tan.Sinv, tan.state, int(tip), np.asarray(ref, float), record_nodes, out_t, out_it, out_vec, out_e,
+            out_eps, out_nodes, out_u)
+        for i in range(rec):
+            keep(float(out_t[i]), out_nodes[i] if record_nodes else None, out_vec[i], float(out_e[i]), out_eps[i],
+                 out_u[i], int(out_it[i]))
+        res.steps += int(steps)
+        done += int(steps)
+        has_prev = True
+        if status != 0:
+            raise ga.ConvergenceError(s.index + done + 1, s.t + (done + 1) * dt, float(r), params.max_iterations)
+        if progress is not None:
+            progress(min(1.0, done * dt / duration))

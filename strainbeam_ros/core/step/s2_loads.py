@@ -14,8 +14,28 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+# model.TimeFunction kinds, in the order the compiled step numbers them
+TIME_KINDS = ("constant", "sine", "step", "ramp")
+
 _THIRD = 1.0 / 3.0
 _SIXTH = 1.0 / 6.0
+
+
+@njit(cache=True)
+def time_factor(kind, frequency, phase, start, duration, t):
+    """Load history factor f(t) of model.TimeFunction (Eq. 24 for a sine); zero before `start`."""
+    if kind == 0:
+        return 1.0
+    if t < start:
+        return 0.0
+    tau = t - start
+    if kind == 1:
+        return np.sin(frequency * tau + phase)
+    if kind == 2:
+        return 1.0
+    if duration <= 0.0:
+        return 1.0
+    return min(1.0, tau / duration)
 
 
 @njit(cache=True)
