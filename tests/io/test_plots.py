@@ -78,6 +78,14 @@ def test_mode_shapes_are_the_cores_modes(tmp_path):
     assert np.abs(move[:, 2]).argmax() == len(p0) - 1
     assert np.abs(move).max() == pytest.approx(0.12 * 1.0, rel=1e-6)  # scaled to 12 % of the span
     assert np.abs(move[:, 2]).max() > 10 * np.abs(move[:, :2]).max()
+    # independently: Euler-Bernoulli's first cantilever mode (EI = 50 N m^2, 0.1 kg/m, 1 m), its
+    # frequency (beta L)^2 / (2 pi) sqrt(EI / m L^4) and shape, at the plotted nodes
+    bl = 1.8751040687
+    assert f == pytest.approx(bl**2 / (2 * np.pi) * np.sqrt(50.0 / 0.1), rel=0.005)
+    x = np.linalg.norm(p0 - p0[0], axis=1) / 1.0 * bl  # arc length along the straight beam, in span units
+    sigma = (np.cosh(bl) + np.cos(bl)) / (np.sinh(bl) + np.sin(bl))
+    phi = np.cosh(x) - np.cos(x) - sigma * (np.sinh(x) - np.sin(x))
+    np.testing.assert_allclose(move[:, 2] / move[-1, 2], phi / phi[-1], atol=0.01)
     png_ok(plots.plot_modes(case, tmp_path / "modes.png", count=4, about="undeformed"))
 
 
