@@ -31,7 +31,7 @@ def test_static_aeroelastic_state_is_the_embedded_one(pair):
     tip = emb.asm.tip_node(case.tip_member)
     a = solvers.static(emb, case.static).kin.p[tip]
     b = solvers.static(part, case.static).kin.p[tip]
-    assert a[2] > 4.0  # the 25 m/s wing bends 4.4 m up
+    assert a[2] == pytest.approx(4.4125, rel=0.005)  # the 25 m/s wing bends 4.41 m up (README)
     assert np.linalg.norm(a - b) < 1e-8 * np.linalg.norm(a)
     assert set(calls) == {pt.STATIC}
 
