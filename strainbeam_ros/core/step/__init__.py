@@ -16,3 +16,47 @@ or once per evaluation (system.BeamSystem.evaluate, for statics, modes and the p
 and both run the same stages: there is one implementation of the physics.  `warmup` compiles (or loads
 from the cache) every kernel a run can need.
 """
+
+import hashlib as _hashlib
+import os as _os
+from pathlib import Path as _Path
+
+# numba's cache checks each function's own source file only: a kernel that inlines or calls one from
+# another file would keep stale machine code after that file changes.  The sources of every module
+# with compiled functions are hashed together; when the hash moves, their cached code is dropped.
+_HERE = _Path(__file__).resolve().parent
+_SOURCES = sorted(_HERE.glob("s*.py")) + [_HERE / "se3.py", _HERE.parent / "rigid_body.py",
+                                          _HERE.parent / "aero" / "airfoil.py"]
+
+
+def _cache_dirs():
+    dirs = [_HERE / "__pycache__", _HERE.parent / "__pycache__", _HERE.parent / "aero" / "__pycache__"]
+    if _os.environ.get("NUMBA_CACHE_DIR"):
+        dirs.append(_Path(_os.environ["NUMBA_CACHE_DIR"]))
+    return dirs
+
+
+def _refresh_cache() -> None:
+    h = _hashlib.sha256()
+    for f in _SOURCES:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    want = h.hexdigest()
+    stamp = _HERE / "__pycache__" / "kernels.sha256"
+    try:
+        if stamp.read_text() == want:
+            return
+    except OSError:
+        pass
+    try:
+        for d in _cache_dirs():
+            if d.is_dir():
+                for f in list(d.rglob("*.nbi")) + list(d.rglob("*.nbc")):
+                    f.unlink(missing_ok=True)
+        stamp.parent.mkdir(exist_ok=True)
+        stamp.write_text(want)
+    except OSError:
+        pass  # a read-only install compiles in memory; nothing to refresh
+
+
+_refresh_cache()

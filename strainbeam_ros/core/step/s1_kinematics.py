@@ -23,14 +23,14 @@ from .se3 import Ad, ad, exp_left_jacobian, jl_rate
 _S_ROW = (3, 0, 1, 2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mat4(A, B, out):
     for i in range(4):
         for j in range(4):
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j] + A[i, 3] * B[3, j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _station(Gs, xi, xid, sigma, Vstart, Vdstart, dynamic, G, XiO, V, Vd, Gdd, v6, m4, m6, m3):
     """One station at arc sigma into an element that starts at frame Gs with spatial velocity
     Vstart and acceleration Vdstart (zero strain acceleration).  v6 (6, 6), m4 (2, 4, 4), m6 (6, 6),

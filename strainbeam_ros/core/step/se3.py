@@ -25,7 +25,7 @@ def cross_into(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ad(a, b, out):
     """out = ad_a b = (w_a x w_b; w_a x v_b + v_a x w_b)."""
     c0, c1, c2 = cross_into(a[0], a[1], a[2], b[0], b[1], b[2])
@@ -39,7 +39,7 @@ def ad(a, b, out):
     out[5] = d2 + e2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def Ad(G, y, out):
     """out = Ad_G y for a frame G = (R, p): (R w; R v + p x R w)."""
     w0 = G[0, 0] * y[0] + G[0, 1] * y[1] + G[0, 2] * y[2]
@@ -72,64 +72,42 @@ def so3_coefficients(t):
             (2.0 * t - 3.0 * s + t * c) / (2.0 * t2 * t2 * t))
 
 
-@njit(cache=True)
-def _mm3(A, B, out):
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
-
-
-@njit(cache=True)
-def _skew(w, out):
-    out[0, 0] = 0.0
-    out[0, 1] = -w[2]
-    out[0, 2] = w[1]
-    out[1, 0] = w[2]
-    out[1, 1] = 0.0
-    out[1, 2] = -w[0]
-    out[2, 0] = -w[1]
-    out[2, 1] = w[0]
-    out[2, 2] = 0.0
-
-
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def exp_left_jacobian(x, E, J, scr):
-    """E = exp(x^) (4, 4) and J = J_l(x) (6, 6) for a twist x = (phi; rho), in closed form;
-    scr is (10, 3, 3) scratch."""
-    P = scr[0]
-    Rh = scr[1]
-    P2 = scr[2]
-    PR = scr[3]
-    RP = scr[4]
-    PRP = scr[5]
-    T1 = scr[6]
-    T2 = scr[7]
-    T3 = scr[8]
-    T4 = scr[9]
-    _skew(x[0:3], P)
-    _skew(x[3:6], Rh)
-    theta = np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+    """E = exp(x^) (4, 4) and J = J_l(x) (6, 6) for a twist x = (phi; rho), in closed form (scr unused,
+    kept for the callers' scratch layout).  With P = phi^, s = phi . rho, w = phi x rho, the products of
+    skew matrices in Barfoot's Q collapse (skew(a) skew(b) = b a^T - (a . b) I, phi^T phi^ = 0):
+        Q = rho^/2 + c (rho phi^T + phi rho^T - 2 s I - s P) + d (w phi^T - phi w^T + s P) - 2 e s P^2."""
+    p0, p1, p2 = x[0], x[1], x[2]
+    r0, r1, r2 = x[3], x[4], x[5]
+    theta = np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
     a, b, c, d, e = so3_coefficients(theta)
-    _mm3(P, P, P2)
-    _mm3(P, Rh, PR)
-    _mm3(Rh, P, RP)
-    _mm3(PR, P, PRP)
-    _mm3(P, PR, T1)
-    _mm3(RP, P, T2)
-    _mm3(PRP, P, T3)
-    _mm3(P, PRP, T4)
+    s = p0 * r0 + p1 * r1 + p2 * r2
+    w0, w1, w2 = cross_into(p0, p1, p2, r0, r1, r2)
+    t2 = theta * theta
+    # P and P^2 = phi phi^T - theta^2 I, row by row
+    P00, P01, P02 = 0.0, -p2, p1
+    P10, P11, P12 = p2, 0.0, -p0
+    P20, P21, P22 = -p1, p0, 0.0
+    phi = (p0, p1, p2)
+    rho = (r0, r1, r2)
+    wv = (w0, w1, w2)
+    Pm = ((P00, P01, P02), (P10, P11, P12), (P20, P21, P22))
+    Rh = ((0.0, -r2, r1), (r2, 0.0, -r0), (-r1, r0, 0.0))
     for i in range(3):
         for j in range(3):
             eye = 1.0 if i == j else 0.0
-            E[i, j] = eye + a * P[i, j] + b * P2[i, j]
-            js = eye + b * P[i, j] + c * P2[i, j]
+            P2ij = phi[i] * phi[j] - t2 * eye
+            Pij = Pm[i][j]
+            E[i, j] = eye + a * Pij + b * P2ij
+            js = eye + b * Pij + c * P2ij
             J[i, j] = js
             J[3 + i, 3 + j] = js
             J[i, 3 + j] = 0.0
-            J[3 + i, j] = (0.5 * Rh[i, j] + c * (PR[i, j] + RP[i, j] + PRP[i, j])
-                           + d * (T1[i, j] + T2[i, j] - 3.0 * PRP[i, j]) + e * (T3[i, j] + T4[i, j]))
+            J[3 + i, j] = (0.5 * Rh[i][j] + c * (rho[i] * phi[j] + phi[i] * rho[j] - 2.0 * s * eye - s * Pij)
+                           + d * (wv[i] * phi[j] - phi[i] * wv[j] + s * Pij) - 2.0 * e * s * P2ij)
     for i in range(3):
-        E[i, 3] = J[i, 0] * x[3] + J[i, 1] * x[4] + J[i, 2] * x[5]
+        E[i, 3] = J[i, 0] * r0 + J[i, 1] * r1 + J[i, 2] * r2
         E[3, i] = 0.0
     E[3, 3] = 1.0
 
@@ -142,7 +120,7 @@ def _ad_t(a0, a1, a2, a3, a4, a5, b0, b1, b2, b3, b4, b5):
     return c0, c1, c2, d0 + e0, d1 + e1, d2 + e2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def jl_rate(x, y, out):
     """out = D(J_l(x) y)[y]: the rate of the spatial twist J_l(x) x_dot of exp(x(t)^) for
     x_dot = y, x_ddot = 0 (module docstring)."""
