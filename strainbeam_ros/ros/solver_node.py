@@ -22,6 +22,7 @@ or `--ros-args --params-file solver.yaml` (node name `strainbeam_solver`).
 """
 from __future__ import annotations
 
+import gc
 import time
 
 import numpy as np
@@ -345,6 +346,10 @@ def run(node: SolverNode):
     if p["pace"] == "realtime":
         node.pacer = Pacer(p["rate"], node.dt, node.state.t)
     pacer = node.pacer
+    # everything built so far lives as long as the node: out of the cyclic collector's way, so a full
+    # collection does not stall a step (measured: 10-20 ms pauses every few hundred steps without it)
+    gc.collect()
+    gc.freeze()
 
     def spin(timeout):
         rclpy.spin_once(node, timeout_sec=timeout)

@@ -289,7 +289,7 @@ class LinearizedLoads:
     motion of the step's last trial (the accepted one) and, in the predicted scheme, asks for the
     next step's linearization, collected at that step's first trial."""
 
-    def __init__(self, provider: Callable, predict: bool = True, drift_tolerance: float = 1e-3):
+    def __init__(self, provider: Callable, predict: bool = True, drift_tolerance: float = 1e-2):
         self.provider = provider
         self.predict = predict
         self.drift_tolerance = drift_tolerance
