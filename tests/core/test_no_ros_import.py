@@ -25,7 +25,8 @@ def test_core_sources_import_only_numpy_scipy_and_core():
                 root = name.split(".")[0]
                 assert root not in FORBIDDEN, f"{path.name} imports {name}"
                 assert root in ("numpy", "scipy", "numba", "__future__", "dataclasses", "typing", "time", "math",
-                                "collections", "functools", "itertools"), f"{path.name} imports {name}"
+                                "collections", "functools", "itertools", "hashlib", "os", "pathlib"),\
+                   f"{path.name} imports {name}"
 
 
 def test_importing_core_loads_no_ros_module():

@@ -18,7 +18,8 @@ The sub-iterations use the iteration matrix S = M + g' C + b' K (g' = h g (1-af)
 b' = h^2 b (1-af)/(1-am)), factored at a predictor and reused over following steps
 until it is `tangent_max_age` steps old or a step needs more than
 `tangent_refresh_iterations` sub-iterations (it changes the convergence rate, not the
-converged solution):
+converged solution); a system of at most SMALL_SYSTEM unknowns (a modal solution)
+forms it at every step's predictor, which costs less than one residual evaluation:
 the derivatives of M, of the gyroscopic terms and of the loads are left out, so
 the iteration converges linearly, fast for the step sizes that resolve the motion.
 It stops when either the acceleration correction or the residual falls below
@@ -53,7 +54,7 @@ class AlphaParams:
     rho_inf: float = 0.9
     max_iterations: int = 30
     tolerance: float = 1e-8
-    tangent_max_age: int = 20  # steps a factored iteration matrix may be reused
+    tangent_max_age: int = 200  # steps a factored iteration matrix may be reused
     tangent_refresh_iterations: int = 4  # refresh after a step that needed more sub-iterations
 
     @classmethod

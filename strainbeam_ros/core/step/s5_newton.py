@@ -17,6 +17,10 @@ from . import s4_residual as k4
 
 # status codes
 CONVERGED, NOT_CONVERGED, NOT_FINITE = 0, 1, 2
+# up to this many unknowns (a modal solution) the iteration matrix is formed at every step's predictor:
+# its columns cost less than one residual evaluation and the exact-at-the-predictor matrix saves
+# sub-iterations (cantilever, 3 modes: 2.14 instead of 2.74 per step)
+SMALL_SYSTEM = 24
 
 
 @njit(cache=True)
@@ -40,7 +44,8 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             x[i] = 2.0 * x[i] - x_prev[i]
     gp = h * g * (1 - af) / (1 - am)
     bp = h * h * b * (1 - af) / (1 - am)
-    reuse = tangent_state[0] > 0 and tangent_state[1] < tangent_max_age and tangent_state[2] == h
+    reuse = (tangent_state[0] > 0 and tangent_state[1] < tangent_max_age and tangent_state[2] == h
+             and n > SMALL_SYSTEM)
     stale = not reuse
     age = tangent_state[1] + 1 if reuse else 0.0
     fresh = False
