@@ -2,6 +2,7 @@
 import time
 
 import numpy as np
+import pytest
 
 from graph_helpers import domain as graph_domain
 from ros_required import require_ros
@@ -67,6 +68,11 @@ def test_lockstep_gauges_and_state_match_the_core():
     last = got["gauges"][-1]
     assert [g.name for g in last.gauges] == ["root_bending", "root_torsion"]
     np.testing.assert_allclose([g.true_strain for g in last.gauges], true, rtol=1e-9)
+    # and by hand from the node's own beam/state: the axial gauge 1 cm above the axis in element 0
+    # reads eps_x + z kappa_y (strains per element ordered extension, torsion, flat, edge)
+    eps_x, _, kappa_y, _ = states[-1].strain[0:4]
+    assert last.gauges[0].true_strain == pytest.approx(eps_x + 0.01 * kappa_y, rel=1e-12)
+    assert abs(kappa_y) > 1e-3  # the static aeroelastic wing is bent: a real reading
     # 1e-6 rms noise on a ~1e-3 root strain: readings differ from the truth, but not by much
     assert 0 < abs(last.gauges[0].strain - true[0]) < 1e-5
     assert len(got["one"]) >= steps and got["one"][-1].name == "root_bending"
