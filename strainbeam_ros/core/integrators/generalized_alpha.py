@@ -99,10 +99,15 @@ class StepInfo:
 
 def _solve_accel(system: BeamSystem, q, qd, u, pose, t):
     """Accelerations satisfying the equations at a state (r is affine in x: solve exactly)."""
-    ev = system.evaluate(q, qd, u, pose, t)
+    ev = system.evaluate(q, qd, u, pose, t, with_mass=False)
     n = ev.f.size
-    r0 = ev.residual(np.zeros(n))
-    Jr = np.column_stack([ev.residual(e) - r0 for e in np.eye(n)])
+    if type(system) is BeamSystem and not (system.n_inflow and system.n_body):
+        # r is affine in x and its matrix is the iteration matrix at g' = b' = 0 (compiled, by columns)
+        r0 = ev.f
+        Jr = system.iteration_matrix(ev, 0.0, 0.0)
+    else:
+        r0 = ev.residual(np.zeros(n))
+        Jr = np.column_stack([ev.residual(e) - r0 for e in np.eye(n)])
     x = np.linalg.solve(Jr, -r0)
     # the equations are evaluated last at the solution: a partitioned aero side keeps that state
     ev.residual(x)
