@@ -183,6 +183,9 @@ def step(system: BeamSystem, s: State, dt: float, params: AlphaParams,
     raise ConvergenceError(s.index + 1, t1, res, params.max_iterations)
 
 
+_STATE_FIELDS = ("eps", "eps_dot", "G", "XiO", "V", "Vd", "Gdd", "XiF", "hd", "acc0", "f", "scal")
+
+
 class _CompiledTangent:
     """S^-1 of the compiled step and its [valid, age, h]: a cache that only sets the convergence rate."""
     __slots__ = ("Sinv", "state")
@@ -225,8 +228,9 @@ def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams,
     new = State(t=t1, q=q1, qd=qd1, qdd=out_x[:nq].copy(), a=a1, u=u1, u_dot=out_x[nq:].copy(), a_u=au1,
                 pose=pose1, index=s.index + 1, tangent=tan if tan.state[0] > 0 else None,
                 x_prev=np.concatenate([s.qdd, s.u_dot]))
-    # the workspace is the next step's: the evaluation keeps a copy of the accepted state's
-    Wc = type(W)(*(a.copy() for a in W))
+    # the workspace is the next step's: the evaluation keeps a copy of the accepted state's arrays (the
+    # scratch arrays are shared: they hold nothing between calls)
+    Wc = W._replace(**{k: getattr(W, k).copy() for k in _STATE_FIELDS})
     SAc = type(SA)(*(a.copy() for a in SA))
     ev = system.evaluation_of(Wc, SAc, True, u1, np.ascontiguousarray(pose1.C_GB.T), t1)
     return new, StepInfo(iterations=int(it), residual=float(res), evaluation=ev)
