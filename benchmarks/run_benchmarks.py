@@ -84,8 +84,9 @@ CAVEATS = [
     "(the paper does not state it).",
     "paper/ours = paper CPU time / our median wall time. It assumes the paper simulated the same "
     "duration at the same dt (unknown for Table 3, duration unknown for Table 4), and it compares "
-    "a 2010-era 2.26 GHz dual-core PC running UM/NAST with this machine running Python/numpy, "
-    "single-threaded BLAS. Read it as an order of magnitude, not a speed-up claim.",
+    "a 2010-era 2.26 GHz dual-core PC running UM/NAST with this machine running this code (Python, numpy/scipy "
+    "with single-threaded BLAS, numba-compiled step kernels where the core has them). Read it as an order of "
+    "magnitude, not a speed-up claim.",
 ]
 LCO_CAVEATS = [
     "Table 9 (LCO): 100 s simulated is the paper's (III.E); the paper does not state its time step, "
