@@ -28,7 +28,7 @@ sub-iterations on those loads linearized about that motion (its kinematics stay 
 The COMMIT carries the accepted motion: the aero side advances lambda exactly there, reports
 how far the linearized loads were from the exact ones at it (`linearization_error`, relative),
 and answers the COMMIT with the linearization for the next step about a motion it
-extrapolates (quadratically) from the last three accepted ones, computed while the solver
+extrapolates (cubically) from the last four accepted ones, computed while the solver
 publishes its outputs.  The solver uses it if the step's inputs are those of the commit and
 the motion stays within `drift_tolerance` of it (first-order relative change of the loads
 through the non-acceleration components; the loads are affine in the accelerations), and asks
@@ -61,6 +61,10 @@ LOAD_WIDTH = 6  # force, moment
 # the loads are affine in the accelerations: only the other components bound the linearization error
 NONLINEAR_COLUMNS = np.r_[0:15, 18:21]
 FD_STEP = 1e-7  # forward-difference step, relative to max(|component|, 1)
+# the predicted linearization point: cubic extrapolation from the last four accepted motions (measured on
+# the developed LCO against linear and quadratic: first-order load change r at the accepted motion
+# p50 4.6e-3 / 6.0e-4 / 1.9e-4, linearization error p50 1.8e-6 / 2.2e-8 / 2.6e-9)
+EXTRAPOLATION = (4.0, -6.0, 4.0, -1.0)
 
 
 def pack_motion(m) -> np.ndarray:
@@ -228,15 +232,16 @@ class InflowServer:
             exact = np.concatenate([ev.strip_forces, ev.strip_moments], axis=1)
             lin = L0 + np.einsum("kij,kj->ki", J, point - p0)
             self.linearization_error = float(np.max(np.abs(exact - lin)) / max(np.max(np.abs(exact)), 1e-300))
-        self._history = [h for h in self._history if h[0] >= req.step - 2] + [(req.step, req.t, point)]
+        self._history = [h for h in self._history if h[0] > req.step - len(EXTRAPOLATION)] + [(req.step, req.t, point)]
         if not req.predict:
             return None
-        steps = [h[0] for h in self._history[-3:]]
-        if steps != [req.step - 2, req.step - 1, req.step] or not req.dt > 0:
-            # not three consecutive accepted motions yet: no prediction (the solver asks at its iterate)
+        k = len(EXTRAPOLATION)
+        steps = [h[0] for h in self._history[-k:]]
+        if steps != list(range(req.step - k + 1, req.step + 1)) or not req.dt > 0:
+            # not enough consecutive accepted motions yet: no prediction (the solver asks at its iterate)
             return StripLoads(np.zeros((0, 3)), np.zeros((0, 3)), linearization_error=self.linearization_error)
-        m2, m1, m0 = (h[2] for h in self._history[-3:])
-        guess = 3.0 * m0 - 3.0 * m1 + m2  # quadratic extrapolation to the next step
+        # cubic extrapolation to the next step (newest accepted motion first)
+        guess = sum(c * h[2] for c, h in zip(EXTRAPOLATION, reversed(self._history[-k:])))
         nxt = replace(req, kind=LINEARIZE, step=req.step + 1, t=req.t + req.dt, motion=unpack_motion(guess),
                       predict=False)
         return self._linearize(nxt)
@@ -289,7 +294,7 @@ class LinearizedLoads:
     motion of the step's last trial (the accepted one) and, in the predicted scheme, asks for the
     next step's linearization, collected at that step's first trial."""
 
-    def __init__(self, provider: Callable, predict: bool = True, drift_tolerance: float = 1e-2):
+    def __init__(self, provider: Callable, predict: bool = True, drift_tolerance: float = 3e-3):
         self.provider = provider
         self.predict = predict
         self.drift_tolerance = drift_tolerance
