@@ -137,3 +137,16 @@ def test_work_counters_stay_bounded_on_a_linear_problem():
         s, info = ga.step(sdof, s, 0.01, p)
         # the tangent is exact for a linear constant-mass problem: one correction, one check
         assert info.iterations <= 2
+
+
+def test_newton_on_a_damped_beam_converges_in_at_most_three_iterations():
+    """The compiled step's iteration matrix M + gamma' C + beta' K must use the integrator's own
+    gamma' = h g (1 - af) / (1 - am): with it Newton meets the tolerance in 2-3 iterations per step
+    (measured); a wrong damping coefficient still converges, but in 4-6."""
+    c = case("cantilever_1m", "structure.damping=0.002")
+    system, _, _ = solvers.build_system(c)
+    its = []
+    r = solvers.simulate(c, system, duration=20 * c.transient.dt, record_nodes=False,
+                         on_step=lambda s, info: its.append(info.iterations) if info else None)
+    assert r.error is None and len(its) == 20
+    assert max(its) <= 3, its

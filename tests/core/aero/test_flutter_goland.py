@@ -6,7 +6,12 @@ solution; strip-theory beam codes get 136-137 m/s, 69-70 rad/s).  Ours: 136.8 m/
 
 The sweep is three speeds with the crossing near the low end of the last interval (Re s -0.20 at
 136 m/s, +3.38 at 150 m/s): interpolated from the stable end the crossing lands at 136.8 m/s,
-from the wrong end at 149 m/s.  The HALE wing's flutter tests are slow; this one takes about 1 s."""
+from the wrong end at 149 m/s.  The HALE wing's flutter tests are slow; this one takes about 1 s.
+
+Divergence of the same wing against the closed form of a uniform straight cantilever in steady strip
+theory (pure torsion: bending does not change an unswept wing's incidence): GJ theta'' + q c e a0 theta
+= 0, theta(0) = theta'(L) = 0, so q_D = pi^2 GJ / (4 L^2 c e a0) with e = 0.08 c from the quarter chord
+to the axis and a0 = 2 pi: 276.5 m/s (ours 276.7; incompressible, as the model is)."""
 import numpy as np
 import pytest
 
@@ -58,3 +63,11 @@ def test_goland_wing_flutters_at_the_published_speed_and_frequency(goland):
     assert band(s_lo).real.max() < 0
     up = band(s_hi)[band(s_hi).real > 1e-6]
     assert len(up[up.imag > 0]) == 1 and 60 < up[up.imag > 0][0].imag < 72
+
+
+def test_goland_wing_diverges_at_the_closed_form_torsional_divergence_speed(goland):
+    GJ, L, c, rho = 0.987e6, 6.096, 1.8288, 1.02
+    q_D = np.pi**2 * GJ / (4 * L**2 * c * (0.08 * c) * 2 * np.pi)
+    U_D = np.sqrt(2 * q_D / rho)  # 276.5 m/s
+    res = flutter.sweep(goland, [250.0, 270.0, 300.0])  # Re s of the real root: -4.7, -1.4, +4.8
+    assert res.divergence_speed == pytest.approx(U_D, rel=0.005)  # at 300 m/s if not interpolated
