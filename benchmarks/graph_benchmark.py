@@ -199,7 +199,8 @@ def main():
         print(f"  pace realtime, rate 1, {a.realtime_duration:g} s ({g.get('paced_steps')} steps): release jitter "
               f"p50 {g.get('release_jitter_p50_ms')} ms, p99 {g.get('release_jitter_p99_ms')} ms, "
               f"max {g.get('release_jitter_max_ms')} ms; missed deadlines {g.get('missed_deadlines')}; "
-              f"real-time factor {float(g['real_time_factor']):.4f}")
+              f"real-time factor {float(g['real_time_factor']):.4f}; wall time per step (release to published) "
+              f"p50 {g.get('step_wall_p50_ms')} ms, p99 {g.get('step_wall_p99_ms')} ms, max {g.get('step_wall_max_ms')} ms")
 
 
 if __name__ == "__main__":

@@ -24,6 +24,9 @@ class Pacer:
         self.dt = dt
         self.hist = np.zeros(N_BINS, dtype=np.int64)
         self.max_jitter = 0.0
+        self.step_hist = np.zeros(N_BINS, dtype=np.int64)  # wall time from release to published
+        self.max_step = 0.0
+        self._start = None
         self.released = 0
         self.missed = 0
         self.anchor(rate, sim0)
@@ -52,6 +55,7 @@ class Pacer:
     def released_at(self, t_next: float, now: float | None = None):
         """The step ending at t_next starts now: record its release jitter."""
         now = self.clock() if now is None else now
+        self._start = now
         j = max(now - self.due(t_next), 0.0)
         self.hist[min(int(j / BIN_S), N_BINS - 1)] += 1
         self.max_jitter = max(self.max_jitter, j)
@@ -60,19 +64,29 @@ class Pacer:
     def finished(self, t_next: float, now: float | None = None):
         """The step ending at t_next has published: a miss if the next step is already due."""
         now = self.clock() if now is None else now
+        if self._start is not None:
+            d = now - self._start
+            self.step_hist[min(int(d / BIN_S), N_BINS - 1)] += 1
+            self.max_step = max(self.max_step, d)
         if now > self.due(t_next + self.dt):
             self.missed += 1
 
-    def percentile(self, q: float) -> float:
-        """Release jitter (s) at percentile q (0-100), to the bin's upper edge; 0 before any step."""
-        if not self.released:
+    def percentile(self, q: float, hist=None) -> float:
+        """Release jitter (s) at percentile q (0-100), to the bin's upper edge; 0 before any step.
+        `hist`: the step-time histogram instead."""
+        h = self.hist if hist is None else hist
+        total = int(h.sum()) if hist is not None else self.released
+        if not total:
             return 0.0
-        c = np.cumsum(self.hist)
-        k = int(np.searchsorted(c, q / 100.0 * self.released))
-        return min((k + 1) * BIN_S, self.max_jitter)
+        c = np.cumsum(h)
+        k = int(np.searchsorted(c, q / 100.0 * total))
+        return min((k + 1) * BIN_S, self.max_jitter if hist is None else self.max_step)
 
     def summary(self) -> dict:
         return {"release_jitter_p50_ms": f"{1e3 * self.percentile(50):.3f}",
                 "release_jitter_p99_ms": f"{1e3 * self.percentile(99):.3f}",
                 "release_jitter_max_ms": f"{1e3 * self.max_jitter:.3f}",
-                "missed_deadlines": self.missed, "paced_steps": self.released}
+                "missed_deadlines": self.missed, "paced_steps": self.released,
+                "step_wall_p50_ms": f"{1e3 * self.percentile(50, self.step_hist):.3f}",
+                "step_wall_p99_ms": f"{1e3 * self.percentile(99, self.step_hist):.3f}",
+                "step_wall_max_ms": f"{1e3 * self.max_step:.3f}"}

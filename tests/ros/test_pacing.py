@@ -40,6 +40,7 @@ def test_jitter_percentiles_and_missed_deadlines():
     assert p.max_jitter == pytest.approx(0.004)
     s = p.summary()
     assert s["missed_deadlines"] == 1 and s["release_jitter_max_ms"] == "4.000"
+    assert p.percentile(50, p.step_hist) == pytest.approx(0.003, abs=2 * BIN_S) and p.max_step == pytest.approx(0.012)
 
 
 def test_reanchoring_does_not_catch_up():
