@@ -339,24 +339,13 @@ def bag_custom_data(bag) -> dict:
     return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else {}
 
 
-def case_from_meta(meta: dict, case: str | None = None, overrides=()):
-    """The run's case: `case` if given, else the bag's custom data `case` (+ `overrides`, a JSON list);
-    None when neither names one."""
-    from ..config import load_case, resolve_case_path
+def case_from_meta(meta: dict, case: str | None = None, overrides=(), where: str = "the bag's case_yaml"):
+    """The run's case: `case` if given, else the case the bag carries (custom data `case_yaml`: the
+    resolved case text), else the bag's custom data `case` name (+ `overrides`, a JSON list) for older
+    bags; None when none names one.  See io/case_data.py."""
+    from .case_data import case_from_meta as _from_meta
 
-    name = case or meta.get("case") or meta.get("strainbeam.case")
-    if not name:
-        return None
-    ov = list(overrides)
-    if not case:
-        raw = meta.get("overrides") or meta.get("strainbeam.overrides") or ""
-        if raw:
-            try:
-                parsed = json.loads(raw)
-                ov = [str(x) for x in parsed] if isinstance(parsed, list) else [str(parsed)]
-            except json.JSONDecodeError:
-                ov = [raw]
-    return load_case(resolve_case_path(name), [o for o in ov if o])
+    return _from_meta(meta, case, overrides, where)
 
 
 def _pick(types: dict[str, str], role: str) -> str | None:
@@ -390,7 +379,7 @@ def load_run(bag, case=None, overrides=(), need_beam: bool = True) -> BeamRun:
     run = _beam_columns(bc, key)
     run.meta = meta
     run.topics = {r: t for r, t in roles.items() if t and (r != "poses" or key == "poses")}
-    run.case = case_from_meta(meta, case, overrides)
+    run.case = case_from_meta(meta, case, overrides, f"{bag} (the case it carries)")
     if roles["odom"] in cols and len(cols[roles["odom"]]):
         c = cols[roles["odom"]]
         run.body = Body(c.stamps_ns() * NS, np.stack([c.array(f"pose.pose.position.{a}") for a in "xyz"], axis=1),

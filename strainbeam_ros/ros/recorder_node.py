@@ -22,8 +22,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from ..config import ConfigError
 from ..io.bag import BagWriteError, BagWriter, UnknownTypeError, has_leading_stamp, leading_stamp_ns
 from ..io.bag.writer import absolute_topic, qos_profile, qos_yaml
+from ..io.case_data import case_custom_data
 from .messages import UnknownMessageType, message_class
 
 # every parameter with its default, in one place
@@ -36,7 +38,7 @@ PARAMETERS = {
     "max_chunk_duration": 1.0,  # s of sim time a chunk may span: the loss bound after SIGKILL
     "discovery_period": 0.1,  # s (wall) between graph scans for new topics
     "queue_depth": 1000,  # keep_last depth of each subscription: room while the recorder catches up
-    "case": "",  # the run's case (name or file), stored in the bag's custom_data for view/plot
+    "case": "",  # the run's case (name or file): its resolved YAML text goes into the bag's custom_data
     "overrides": [""],  # its --set overrides, stored likewise (JSON list)
 }
 CLOCK_TOPIC = "/clock"
@@ -73,9 +75,14 @@ class RecorderNode(Node):
         self.wanted = {absolute_topic(t) for t in p["topics"] if t}
         self.exclude = {absolute_topic(t) for t in p["exclude"] if t}
         output = p["output"] or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
-        custom = None
+        custom, case_problem = None, None
         if p["case"]:
-            custom = {"case": p["case"], "overrides": json.dumps([o for o in p["overrides"] if o])}
+            overrides = [o for o in p["overrides"] if o]
+            try:  # the resolved case text travels in the bag: view/plot open a copied bag anywhere
+                custom = case_custom_data(p["case"], overrides)
+            except ConfigError as e:
+                custom = {"case": p["case"], "overrides": json.dumps(overrides)}
+                case_problem = f"the case is recorded by name only: {e}"
         self.bag = BagWriter(output, chunk_size=int(p["chunk_size"]), compression=p["compression"],
                              max_chunk_duration_ns=int(round(p["max_chunk_duration"] * 1e9)), custom_data=custom)
         self.clock_ns = 0
@@ -86,6 +93,8 @@ class RecorderNode(Node):
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
         self.discover()
         self.create_timer(float(p["discovery_period"]), self.discover)
+        if case_problem:
+            self.get_logger().warning(case_problem)
         self.get_logger().info(f"recording {'all topics' if not self.wanted else ', '.join(sorted(self.wanted))} "
                                f"into {self.bag.folder}")
 
