@@ -21,6 +21,10 @@ CONVERGED, NOT_CONVERGED, NOT_FINITE = 0, 1, 2
 # its columns cost less than one residual evaluation and the exact-at-the-predictor matrix saves
 # sub-iterations (cantilever, 3 modes: 2.14 instead of 2.74 per step)
 SMALL_SYSTEM = 24
+# above this many unknowns forming the matrix costs ~n residual columns plus an O(n^3) inverse, i.e.
+# more than a hundred sub-iterations: a step may take two more sub-iterations before it is refreshed
+# (cantilever at 160 elements: 2.26 -> 1.60 ms per step; at 20 elements the refresh at 4 is cheaper)
+LARGE_SYSTEM = 256
 
 
 @njit(cache=True)
@@ -44,6 +48,8 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             x[i] = 2.0 * x[i] - x_prev[i]
     gp = h * g * (1 - af) / (1 - am)
     bp = h * h * b * (1 - af) / (1 - am)
+    if n > LARGE_SYSTEM:
+        refresh_it = refresh_it + 2
     reuse = (tangent_state[0] > 0 and tangent_state[1] < tangent_max_age and tangent_state[2] == h
              and n > SMALL_SYSTEM)
     stale = not reuse
@@ -88,13 +94,12 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             stale = False
             fresh = True
             age = 0.0
+        dx[:] = np.dot(Sinv, r)  # BLAS gemv: the one O(n^2) operation of a sub-iteration
         rn = 0.0
         dn = 0.0
         xn = 0.0
         for i in range(n):
-            s = 0.0
-            for j in range(n):
-                s -= Sinv[i, j] * r[j]
+            s = -dx[i]
             dx[i] = s
             rn += r[i] * r[i]
             dn += s * s
