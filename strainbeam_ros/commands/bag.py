@@ -7,6 +7,7 @@ new finalized bag folder (default BAG_repaired), leaving BAG untouched.
 from __future__ import annotations
 
 import json
+import sys
 
 from . import CommandError
 
@@ -24,8 +25,16 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the repaired bag's summary as JSON")
 
 
-def _seconds(ns: int | None) -> str:
-    return "-" if ns is None else f"{ns / 1e9:.9f} s"
+def seconds(ns: int | None) -> str:
+    """Integer nanoseconds as seconds with all nine digits, without going through a float."""
+    if ns is None:
+        return "-"
+    ns = int(ns)
+    sign, ns = ("-", -ns) if ns < 0 else ("", ns)
+    return f"{sign}{ns // 1_000_000_000}.{ns % 1_000_000_000:09d} s"
+
+
+_seconds = seconds
 
 
 def _size(n: int) -> str:
@@ -38,8 +47,12 @@ def _size(n: int) -> str:
 
 def format_info(info) -> str:
     """ros2-bag-info-like text of a BagInfo."""
-    lines = [f"File:          {info.path}",
-             f"Size:          {_size(info.file_size)}",
+    files = info.files or [info.path]
+    lines = [f"File:          {files[0]}"] if len(files) == 1 else \
+        [f"Files:         {len(files)} (split bag, read in this order)"] + [f"               {f}" for f in files]
+    for m in info.missing_files:
+        lines.append(f"Missing:       {m} (listed in metadata.yaml, not in the folder: its messages are not counted)")
+    lines += [f"Size:          {_size(info.file_size)}",
              f"Storage:       mcap (profile {info.profile or '?'}, chunks {info.chunk_count}"
              f"{', ' + info.compression if info.compression else ''})"]
     if info.finalized:
@@ -76,6 +89,9 @@ def run(args) -> int:
         raise CommandError(str(e)) from None
     except OSError as e:
         raise CommandError(f"{args.bag}: {e.strerror or e}") from None
+    if src.missing_files:
+        print(f"strainbeam: warning: {bag.missing_files_message(args.bag, src.missing_files)}", file=sys.stderr,
+              flush=True)
     if out is None:
         print(json.dumps(src.to_dict(), indent=2) if args.json else format_info(src))
         return 0

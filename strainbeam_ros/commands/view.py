@@ -16,6 +16,7 @@ import signal
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 from . import CommandError
@@ -58,7 +59,7 @@ def load(args):
     from mcap.exceptions import McapError
 
     from ..io import beam_run as br
-    from ..io.bag import BagReadError
+    from ..io.bag import BagReadError, MissingBagFileWarning, bag_files, missing_files_message
     from ..io.bag_arrays import CdrError
 
     if args.overrides and not args.case:
@@ -69,7 +70,12 @@ def load(args):
     if bag.is_dir() and not any(bag.glob("*.mcap")) and (bag / "bag").is_dir():
         bag = bag / "bag"  # the output folder of `strainbeam simulate --out DIR`
     try:
-        return br.load_run(bag, case=args.case, overrides=args.overrides)
+        files, missing = bag_files(bag)
+        if missing:  # a split bag with a file gone: say so once, show the rest
+            print(f"strainbeam: warning: {missing_files_message(args.bag, missing)}", file=sys.stderr, flush=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MissingBagFileWarning)
+            return br.load_run(bag, case=args.case, overrides=args.overrides)
     except (BagReadError, br.RunError, CdrError, McapError) as e:
         raise CommandError(f"{args.command}: {args.bag}: {e}") from None
     except OSError as e:

@@ -319,24 +319,10 @@ class _Builder:
 
 def read_columns(bag, topics: Iterable[str] | None = None) -> dict[str, TopicColumns]:
     """{topic: TopicColumns} of a bag folder or .mcap file (all topics, or those named)."""
-    from mcap.reader import make_reader
-
-    from .bag.reader import mcap_file
+    from .bag.reader import topic_schemas
 
     want = None if topics is None else set(topics)
-    schemas: dict[str, tuple[str, str]] = {}
-    with open(mcap_file(bag), "rb") as f:
-        try:
-            summary = make_reader(f).get_summary()
-        except Exception:  # an unfinalized file: schemas come from the records as they are read
-            summary = None
-        if summary is not None:
-            for ch in summary.channels.values():
-                s = summary.schemas.get(ch.schema_id)
-                if s is not None:
-                    schemas[ch.topic] = (s.name, s.data.decode())
-    if summary is None:
-        schemas = _scan_schemas(bag)
+    schemas = topic_schemas(bag)  # every file of a split bag; a cut file's from its records
     builders: dict[str, _Builder] = {}
     for m in read_messages(bag, topics=want):
         b = builders.get(m.topic)
@@ -346,18 +332,3 @@ def read_columns(bag, topics: Iterable[str] | None = None) -> dict[str, TopicCol
             b = builders[m.topic] = _Builder(m.topic, *schemas[m.topic])
         b.add(m.log_time_ns, m.data)
     return {t: b.build() for t, b in builders.items()}
-
-
-def _scan_schemas(bag) -> dict[str, tuple[str, str]]:
-    from mcap.records import Channel, Schema
-
-    from .bag.reader import _Scan, mcap_file
-
-    out, sch = {}, {}
-    with open(mcap_file(bag), "rb") as f:
-        for rec in _Scan(f).records():
-            if isinstance(rec, Schema):
-                sch[rec.id] = (rec.name, rec.data.decode())
-            elif isinstance(rec, Channel) and rec.schema_id in sch:
-                out[rec.topic] = sch[rec.schema_id]
-    return out

@@ -468,13 +468,11 @@ def _load_sets(bag, topic: str) -> list[LoadSet]:
 
 
 def _schema_of(bag, topic: str):
-    from mcap.reader import make_reader
+    from mcap.records import Schema
 
-    from .bag.reader import mcap_file
+    from .bag.reader import topic_schemas
 
-    with open(mcap_file(bag), "rb") as f:
-        s = make_reader(f).get_summary()
-    for ch in s.channels.values():
-        if ch.topic == topic:
-            return s.schemas[ch.schema_id]
-    raise RunError(f"no schema for {topic}")
+    found = topic_schemas(bag).get(topic)
+    if found is None:
+        raise RunError(f"no schema for {topic}")
+    return Schema(id=0, name=found[0], encoding="ros2msg", data=found[1].encode())

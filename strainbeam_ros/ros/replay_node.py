@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import rclpy
@@ -38,7 +38,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 from strainbeam_msgs.srv import Seek, SetRate
 
-from ..io.bag import bag_info, read_messages
+from ..io.bag import bag_info, missing_files_message, read_messages
 from . import messages
 
 CLOCK_TOPIC = "/clock"
@@ -83,6 +83,7 @@ class Plan:
     clock_qos: QoSProfile
     clock_replaced: bool  # the bag has /clock and the generated clock stands in for it
     skipped: list  # (topic, reason) of recorded topics that cannot be published here
+    missing: list = field(default_factory=list)  # files metadata.yaml lists that are not in the folder
 
     @property
     def messages(self) -> int:
@@ -195,8 +196,12 @@ def plan(bag: str, topics=(), start_offset: float = 0.0, rate: float = 1.0, cloc
     recorded = {t.topic: t for t in info.topics}
     if not recorded or not info.message_count:
         raise ReplayError(f"bag {bag} has no messages")
-    wanted = [_normalize(t) for t in topics if t]
-    unknown = [t for t in wanted if t not in recorded]
+    # names match both ways, as the graph resolves them: `AAA` and `/AAA` are the same topic whether the
+    # bag stores it relative (other recorders) or absolute (rosbag2, ours); the bag's own spelling is used
+    by_name = {_normalize(name): name for name in recorded}
+    given = [t for t in topics if t]
+    unknown = [t for t in given if _normalize(t) not in by_name]
+    wanted = list(dict.fromkeys(by_name[_normalize(t)] for t in given if _normalize(t) in by_name))
     if unknown:
         raise ReplayError(f"topic{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} not in bag {bag} "
                           f"(it has {', '.join(sorted(recorded))})")
@@ -222,7 +227,8 @@ def plan(bag: str, topics=(), start_offset: float = 0.0, rate: float = 1.0, cloc
     if start_ns > end:
         raise ReplayError(f"start offset {offset_s:g} s is past the end of the bag ({(end - start) / 1e9:g} s long)")
     clock_qos = qos_from_offered(recorded[CLOCK_TOPIC].offered_qos_profiles) if clock_replaced else QoSProfile(depth=10)
-    return Plan(str(bag), tracks, start, end, start_ns, clock_hz, clock_qos, clock_replaced, skipped)
+    return Plan(str(bag), tracks, start, end, start_ns, clock_hz, clock_qos, clock_replaced, skipped,
+                list(info.missing_files))
 
 
 # --------------------------------------------------------------------------------------
@@ -295,6 +301,8 @@ class PlayerNode(Node):
             raise ReplayError(f"wait_for_subscribers must be >= 0, got {self.wait_for}")
         for topic, reason in self.plan.skipped:
             self.get_logger().warning(f"not replaying {topic}: {reason}")
+        if self.plan.missing:
+            self.get_logger().warning(missing_files_message(self.plan.path, self.plan.missing))
         self.pubs = {t.topic: self.create_publisher(message_class(t.type_name), t.topic, t.qos)
                      for t in self.plan.tracks.values()}
         self.pub_clock = (self.create_publisher(Clock, CLOCK_TOPIC, self.plan.clock_qos)
@@ -367,7 +375,8 @@ class PlayerNode(Node):
         self._thread.join(timeout=5.0)
 
     def _open(self, start_ns: int):
-        return read_messages(self.plan.path, topics=list(self.plan.tracks), start_ns=start_ns)
+        # missing files of a split bag were reported once, at the start
+        return read_messages(self.plan.path, topics=list(self.plan.tracks), start_ns=start_ns, warn_missing=False)
 
     def _play(self) -> None:
         try:
@@ -461,8 +470,9 @@ def describe(pl: Plan, rate: float, loop: bool) -> str:
     clock = ""
     if pl.clock_hz:
         clock = f", /clock at {pl.clock_hz:g} Hz" + (" (instead of the recorded /clock)" if pl.clock_replaced else "")
+    missing = f"; {missing_files_message(pl.path, pl.missing)}" if pl.missing else ""
     return (f"playing {pl.path}: {len(pl.tracks)} topic{'s' if len(pl.tracks) != 1 else ''}, {pl.messages} messages, "
-            f"{span:.6g} s of bag time at rate {rate:g}{' (loop)' if loop else ''}{clock}")
+            f"{span:.6g} s of bag time at rate {rate:g}{' (loop)' if loop else ''}{clock}{missing}")
 
 
 def spin(node: PlayerNode) -> int:

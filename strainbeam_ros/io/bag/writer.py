@@ -1,4 +1,5 @@
-"""BagWriter: a rosbag2 (Jazzy) bag folder, DIR/metadata.yaml + DIR/<name>_0.mcap, from raw CDR bytes.
+"""BagWriter: a rosbag2 (Jazzy) bag folder, DIR/metadata.yaml + DIR/<name>_0.mcap (+ <name>_1.mcap ... when
+split by size or duration, as rosbag2 splits), from raw CDR bytes.
 
 Loss bound after SIGKILL: the file is written without a user-space buffer, so every completed chunk
 (with its message indexes) is in the kernel the moment it is finished; only the open chunk is lost.
@@ -112,8 +113,9 @@ class _Topic:
     type_name: str
     qos_yaml: str
     type_hash: str
-    channel_id: int
+    channel_id: int  # the same in every file: topics are added to each file in the same order
     count: int = 0
+    schema: str = ""
 
 
 @dataclass
@@ -124,10 +126,28 @@ class _Stats:
     topics: dict[str, _Topic] = field(default_factory=dict)
 
 
-def metadata_dict(file_name: str, topics: list[_Topic], count: int, start_ns: int | None, end_ns: int | None,
+@dataclass
+class _File:
+    """One file of a (possibly split) bag: name and what it holds."""
+    name: str
+    count: int = 0
+    start_ns: int | None = None
+    end_ns: int | None = None
+
+    def add(self, t: int) -> None:
+        self.count += 1
+        self.start_ns = t if self.start_ns is None else min(self.start_ns, t)
+        self.end_ns = t if self.end_ns is None else max(self.end_ns, t)
+
+
+def metadata_dict(files, topics: list[_Topic], count: int, start_ns: int | None, end_ns: int | None,
                   custom_data: dict | None = None) -> dict:
-    """rosbag2_bagfile_information (version 9) of a one-file bag.  compression_* stay empty: MCAP chunk
-    compression is a storage setting, not rosbag2 file/message compression."""
+    """rosbag2_bagfile_information (version 9).  `files`: a file name (one-file bag) or the _File list of
+    a split bag, in order (relative_file_paths and files, each with its own start, duration, count).
+    compression_* stay empty: MCAP chunk compression is a storage setting, not rosbag2 file/message
+    compression."""
+    if isinstance(files, str):
+        files = [_File(files, count, start_ns, end_ns)]
     start = start_ns or 0
     duration = (end_ns - start_ns) if count else 0
     return {
@@ -143,9 +163,10 @@ def metadata_dict(file_name: str, topics: list[_Topic], count: int, start_ns: in
              "message_count": t.count} for t in topics],
         "compression_format": "",
         "compression_mode": "",
-        "relative_file_paths": [file_name],
-        "files": [{"path": file_name, "starting_time": {"nanoseconds_since_epoch": start},
-                   "duration": {"nanoseconds": duration}, "message_count": count}],
+        "relative_file_paths": [f.name for f in files],
+        "files": [{"path": f.name, "starting_time": {"nanoseconds_since_epoch": f.start_ns or 0},
+                   "duration": {"nanoseconds": (f.end_ns - f.start_ns) if f.count else 0},
+                   "message_count": f.count} for f in files],
         "custom_data": custom_data or None,
         "ros_distro": ROS_DISTRO,
     }
@@ -171,7 +192,14 @@ class BagWriter:
     """
 
     def __init__(self, path, *, chunk_size: int = 1 << 20, compression: str = "zstd", storage_preset=None,
-                 max_chunk_duration_ns: int = 1_000_000_000, custom_data: dict | None = None):
+                 max_chunk_duration_ns: int = 1_000_000_000, custom_data: dict | None = None,
+                 max_bagfile_size: int = 0, max_bagfile_duration_ns: int = 0):
+        """`max_bagfile_size` (bytes) and `max_bagfile_duration_ns` split the bag over several files as
+        rosbag2 does (`ros2 bag record --max-bag-size/--max-bag-duration`; 0 = no split): before a
+        message is written, a new file <name>_<N+1>.mcap is started if the current one is at least
+        max_bagfile_size bytes on disk, or if the message's log time is more than max_bagfile_duration_ns
+        after the current file's first message.  Every file is a complete MCAP file (all schemas and
+        channels, its own summary and rosbag2 metadata record); metadata.yaml lists them in order."""
         level = None
         if storage_preset is not None:
             if storage_preset not in PRESETS:
@@ -183,24 +211,67 @@ class BagWriter:
             raise ValueError(f"unknown compression {compression!r} (known: none, zstd, lz4)")
         if chunk_size <= 0 or max_chunk_duration_ns <= 0:
             raise ValueError("chunk_size and max_chunk_duration_ns must be positive")
+        if max_bagfile_size < 0 or max_bagfile_duration_ns < 0:
+            raise ValueError("max_bagfile_size and max_bagfile_duration_ns must be >= 0 (0: no split)")
+        self.max_bagfile_size = int(max_bagfile_size)
+        self.max_bagfile_duration_ns = int(max_bagfile_duration_ns)
+        self._level = level
         self.folder = Path(path)
         self.compression = "" if compression == "none" else compression  # as MCAP names it
         self.chunk_size = int(chunk_size)
         self.max_chunk_duration_ns = int(max_chunk_duration_ns)
         self.custom_data = dict(custom_data or {})
         self._make_folder()
-        self.file_name = f"{self.folder.name}_0.mcap"
-        self.file = self.folder / self.file_name
-        self._sink = _Sink(self.file)
         self._schemas: dict[str, int] = {}
         self._stats = _Stats()
         self._closed = False
+        self.files: list[_File] = []
+        self._open_file()
+
+    def _open_file(self) -> None:
+        """Start file <name>_<N>.mcap (rosbag2's naming), with every topic added so far."""
+        f = _File(f"{self.folder.name}_{len(self.files)}.mcap")
+        self.file_name, self.file = f.name, self.folder / f.name
+        self._sink = _Sink(self.file)
         try:
             self._mcap = McapFile(self._sink, profile="ros2", library="strainbeam_ros", compression=self.compression,
-                                  level=level)
+                                  level=self._level)
+            self.files.append(f)
+            self._schemas = {}
+            for t in self._stats.topics.values():
+                self._add_channel(t.name, t.type_name, t.schema, t.qos_yaml, t.type_hash)
         except BagWriteError:
             self._sink.close()
             raise
+
+    def _add_channel(self, topic: str, type_name: str, schema: str, qos: str, type_hash: str) -> int:
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self._call(self._mcap.add_schema, type_name, "ros2msg", schema.encode())
+        return self._call(self._mcap.add_channel, topic, "cdr", self._schemas[type_name],
+                          {"offered_qos_profiles": qos, "topic_type_hash": type_hash})
+
+    def _close_file(self) -> None:
+        """Finalize the current file: its rosbag2 metadata record (the bag so far), summary, footer."""
+        self._mcap.flush_chunk()
+        self._mcap.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self.metadata(), sort_keys=False)})
+        self._mcap.finish()
+        self._sink.close()
+
+    def _should_split(self, log_time_ns: int) -> bool:
+        """rosbag2's SequentialWriter::should_split_bagfile: size on disk >= max, or the message more
+        than the max duration after the file's first message."""
+        f = self.files[-1]
+        if not f.count:
+            return False
+        if self.max_bagfile_size and self._sink.tell() >= self.max_bagfile_size:
+            return True
+        return bool(self.max_bagfile_duration_ns) and log_time_ns - f.start_ns > self.max_bagfile_duration_ns
+
+    def split(self) -> None:
+        """Close the current file and go on in the next one (as rosbag2's split_bagfile)."""
+        self._call(lambda: None)
+        self._close_file()
+        self._open_file()
 
     def _make_folder(self) -> None:
         f = self.folder
@@ -244,14 +315,11 @@ class BagWriter:
             if old.type_name != type_name:
                 raise ValueError(f"topic {topic} already has type {old.type_name}, not {type_name}")
             return
-        if type_name not in self._schemas:
-            text = schema if schema is not None else types.schema_text(type_name)
-            self._schemas[type_name] = self._call(self._mcap.add_schema, type_name, "ros2msg", text.encode())
+        text = schema if schema is not None else types.schema_text(type_name)
         h = type_hash if type_hash is not None else types.type_hash(type_name)
         q = qos_profiles if qos_profiles is not None else DEFAULT_QOS_YAML
-        cid = self._call(self._mcap.add_channel, topic, "cdr", self._schemas[type_name],
-                         {"offered_qos_profiles": q, "topic_type_hash": h})
-        self._stats.topics[topic] = _Topic(topic, type_name, q, h, cid)
+        cid = self._add_channel(topic, type_name, text, q, h)
+        self._stats.topics[topic] = _Topic(topic, type_name, q, h, cid, schema=text)
 
     def write(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> None:
         """Append one serialized (CDR, with its 4-byte encapsulation header) message."""
@@ -261,6 +329,8 @@ class BagWriter:
         log_time_ns = int(log_time_ns)
         if log_time_ns < 0:
             raise ValueError(f"log time must be >= 0 ns, got {log_time_ns}")
+        if (self.max_bagfile_size or self.max_bagfile_duration_ns) and self._should_split(log_time_ns):
+            self.split()
         m = self._mcap
         # finish the open chunk first if this message would make it too big or span too long
         if m.chunk_messages and (
@@ -272,6 +342,7 @@ class BagWriter:
         m.add_message(t.channel_id, log_time_ns, log_time_ns if publish_time_ns is None else int(publish_time_ns),
                       data)
         s = self._stats
+        self.files[-1].add(log_time_ns)
         t.count += 1
         s.count += 1
         s.start_ns = log_time_ns if s.start_ns is None else min(s.start_ns, log_time_ns)
@@ -283,7 +354,7 @@ class BagWriter:
 
     def metadata(self) -> dict:
         s = self._stats
-        return metadata_dict(self.file_name, list(s.topics.values()), s.count, s.start_ns, s.end_ns,
+        return metadata_dict(self.files, list(s.topics.values()), s.count, s.start_ns, s.end_ns,
                              self.custom_data)
 
     def close(self) -> None:
@@ -293,12 +364,9 @@ class BagWriter:
             return
         try:
             if not self._sink.failed:
-                info = self.metadata()
-                self._mcap.flush_chunk()
-                self._mcap.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
-                self._mcap.finish()
+                self._close_file()
                 self._closed = True
-                write_metadata_yaml(self.folder, info)
+                write_metadata_yaml(self.folder, self.metadata())
         finally:
             self._closed = True
             self._sink.close()
