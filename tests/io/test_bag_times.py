@@ -18,8 +18,10 @@ from strainbeam_ros.ros.messages import message_class  # noqa: E402
 
 STEPS, DT_NS = 3, 10_000_000
 # docs/ros_service.md (solver outputs; aero/state from the aero side) and docs/recording.md: an
-# offline run holds what a lock-step launch records, less /diagnostics and the solver <-> aero protocol
+# offline run holds what a lock-step launch records, less the solver <-> aero protocol; /diagnostics
+# where the solver node publishes it, every 10th step and once at the end (ros/offline.py)
 HALE_OFFLINE_TOPICS = {
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     "/beam/poses": "geometry_msgs/msg/PoseArray",
     "/beam/state": "strainbeam_msgs/msg/BeamState",
     "/strain_gauges": "strainbeam_msgs/msg/StrainGaugeArray",
@@ -58,7 +60,10 @@ def test_every_message_is_logged_and_published_at_its_own_stamp(offline_bag):
         assert m.log_time_ns == m.publish_time_ns == _stamp_ns(msg), m.topic
         per_topic.setdefault(m.topic, []).append(m.log_time_ns)
     for topic, times in per_topic.items():
-        assert times == [k * DT_NS for k in range(STEPS + 1)], topic  # the initial state and every step
+        if topic == "/diagnostics":
+            assert times == [k * DT_NS for k in range(STEPS + 1) if k % 10 == 0 or k == STEPS], topic
+        else:
+            assert times == [k * DT_NS for k in range(STEPS + 1)], topic  # the initial state and every step
 
 
 def test_publish_time_defaults_to_the_log_time(tmp_path):

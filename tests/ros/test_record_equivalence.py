@@ -36,7 +36,7 @@ RECORDED_TOPICS = {
     "/clock": "rosgraph_msgs/msg/Clock",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
-DATA_TOPICS_EXCLUDED = {"/diagnostics"}  # wall-clock figures: not in an offline bag
+DATA_TOPICS_EXCLUDED = {"/diagnostics"}  # wall-clock figures: differ between any two runs
 
 
 def _by_topic(bag):
