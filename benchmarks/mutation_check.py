@@ -27,6 +27,7 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tarfile
@@ -271,6 +272,8 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=900.0, help="s per test run (default 900)")
     ap.add_argument("--json", metavar="FILE", help="write the results as JSON")
     args = ap.parse_args(argv)
+    # a SIGTERM unwinds like Ctrl-C: the running tests are killed and the temporary copy is removed
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     mutants = [m for m in MUTANTS if not args.only or m.id in args.only]
     if args.list:
         for m in mutants:
