@@ -320,10 +320,18 @@ def _clear_old_bag(bag_dir: Path) -> None:
             shutil.rmtree(bag_dir)
 
 
+class _NoBag(Exception):
+    """Stands for io.bag.BagWriteError in a run that writes no bag (never raised)."""
+
+
 def cmd_simulate(args) -> int:
     from .core.solvers import simulate
-    from .io.bag import BagWriteError
     from .io.results import result_arrays, write_results
+
+    if args.out is not None:
+        from .io.bag import BagWriteError
+    else:  # no bag is written: the bag library (and its readers) stays unimported
+        BagWriteError = _NoBag
 
     path, case = _load(args)
     duration = case.transient.duration if args.duration is None else args.duration

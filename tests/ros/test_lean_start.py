@@ -25,7 +25,8 @@ def _modules(*argv):
 def test_a_structural_run_imports_no_aerodynamics_and_no_ros():
     mods = _modules("simulate", "cantilever_1m", "--duration", "0.002", "--json")
     for name in ("scipy.signal", "scipy.special", "strainbeam_ros.core.aero.strips",
-                 "strainbeam_ros.core.aero.peters", "strainbeam_ros.core.aero.gusts", "rclpy"):
+                 "strainbeam_ros.core.aero.peters", "strainbeam_ros.core.aero.gusts", "rclpy",
+                 "strainbeam_ros.io.bag"):  # no --out: no bag library
         assert name not in mods, name
 
 
