@@ -158,6 +158,11 @@ def test_run_arrays_are_what_the_message_functions_give_for_each_message(bag):
     ls = br.loads_from_msg(ref["/loads/external"][0][1])
     assert len(run.loads) == 1 and run.loads[0].t == pytest.approx(LOAD_STEP * 0.01)
     np.testing.assert_array_equal(run.loads[0].loads[0]["force"], ls.loads[0]["force"])
+    # an independent value: the run starts from the static aeroelastic state of the 25 m/s wing (the
+    # flap at 0), whose tip README and docs give as (15.2812, -0.2069, 4.4125) m in the paper's axes,
+    # here in REP-103's (x = B_y, y = -B_x, z = B_z); the root stays at the origin
+    np.testing.assert_allclose(run.positions[0, 0], [0.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(run.positions[0, -1], [-0.2069, -15.2812, 4.4125], rtol=0, atol=5e-3)
     # geometry: the root node's frame w_x points along the wing (REP-103 -y), w_y forward, w_z up
     wx, wy, wz = br.section_axes(run.quats[0, 0])
     np.testing.assert_allclose(wx, [0, -1, 0], atol=1e-12)
