@@ -1,6 +1,7 @@
 """Recorder node `strainbeam_recorder`: topics of the running graph into a rosbag2 MCAP bag (io/bag.py).
 
     python -m strainbeam_ros.ros.recorder_node --ros-args -p output:=DIR [-p "topics:=[/beam/poses,/clock]"]
+        [-p max_bag_size:=BYTES] [-p max_bag_duration:=S]     (split, as ros2 bag record)
 
 Raw subscriptions (no decode); each topic's subscription QoS is adapted to what its publishers offer
 (reliable only if all offer reliable, transient_local only if all do), and the offered profiles go
@@ -36,6 +37,8 @@ PARAMETERS = {
     "chunk_size": 1 << 20,  # bytes (uncompressed) per MCAP chunk
     "compression": "zstd",  # none | zstd | lz4 (per chunk)
     "max_chunk_duration": 1.0,  # s of sim time a chunk may span: the loss bound after SIGKILL
+    "max_bag_size": 0,  # bytes: start a new file <name>_<N>.mcap when the current one reaches it (0: never)
+    "max_bag_duration": 0.0,  # s of log (sim) time one file may span before a new one starts (0: never)
     "discovery_period": 0.1,  # s (wall) between graph scans for new topics
     "queue_depth": 1000,  # keep_last depth of each subscription: room while the recorder catches up
     "case": "",  # the run's case (name or file): its resolved YAML text goes into the bag's custom_data
@@ -84,7 +87,9 @@ class RecorderNode(Node):
                 custom = {"case": p["case"], "overrides": json.dumps(overrides)}
                 case_problem = f"the case is recorded by name only: {e}"
         self.bag = BagWriter(output, chunk_size=int(p["chunk_size"]), compression=p["compression"],
-                             max_chunk_duration_ns=int(round(p["max_chunk_duration"] * 1e9)), custom_data=custom)
+                             max_chunk_duration_ns=int(round(p["max_chunk_duration"] * 1e9)), custom_data=custom,
+                             max_bagfile_size=int(p["max_bag_size"]),
+                             max_bagfile_duration_ns=int(round(float(p["max_bag_duration"]) * 1e9)))
         self.clock_ns = 0
         self.subs: dict[str, object] = {}
         self.skipped: set[str] = set()  # topics that cannot be recorded (warned once)
