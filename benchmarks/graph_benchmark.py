@@ -12,7 +12,7 @@
    process): wall time from a gauge reading leaving the solver to the controller's command
    for it arriving (turnaround), and from that command to the first pose of the step it
    drives; in sim time the command for t_k acts over [t_k, t_k+1].
-4. Real-time pacing at rate 1 (--realtime-duration s, default 100): release jitter of the
+4. Real-time pacing at rate 1 (--realtime-rate, --realtime-duration s, default 100): release jitter of the
    steps (wall time from a step's due time to its start: p50, p99, max) and missed deadlines
    (steps whose outputs were not out before the next step was due), from /diagnostics.
 
@@ -136,6 +136,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--coupling", default="predicted", choices=["predicted", "linearized", "exact"])
     ap.add_argument("--realtime-duration", type=float, default=100.0)
+    ap.add_argument("--realtime-rate", type=float, default=1.0)
     ap.add_argument("--only", default="fast,record,latency,realtime",
                     help="comma-separated sections: fast, record, latency, realtime")
     a = ap.parse_args()
@@ -195,8 +196,9 @@ def main():
               f"{statistics.median(x['turnaround_ms'] for x in lat):.2f} ms wall; command -> pose of the step it "
               f"drives {statistics.median(x['effect_ms'] for x in lat):.2f} ms wall; 1 step (10 ms) of sim time")
     if "realtime" in only:
-        g = _graph(domain + 30, a.realtime_duration, extra=coupling + ["pace:=realtime", "rate:=1.0"])["kv"]
-        print(f"  pace realtime, rate 1, {a.realtime_duration:g} s ({g.get('paced_steps')} steps): release jitter "
+        g = _graph(domain + 30, a.realtime_duration,
+                   extra=coupling + ["pace:=realtime", f"rate:={float(a.realtime_rate)}"])["kv"]
+        print(f"  pace realtime, rate {a.realtime_rate:g}, {a.realtime_duration:g} s ({g.get('paced_steps')} steps): release jitter "
               f"p50 {g.get('release_jitter_p50_ms')} ms, p99 {g.get('release_jitter_p99_ms')} ms, "
               f"max {g.get('release_jitter_max_ms')} ms; missed deadlines {g.get('missed_deadlines')}; "
               f"real-time factor {float(g['real_time_factor']):.4f}; wall time per step (release to published) "

@@ -12,6 +12,7 @@ Parameters (PARAMETERS, with their defaults): the same `case` and `overrides` as
 """
 from __future__ import annotations
 
+import gc
 from dataclasses import replace
 
 import rclpy
@@ -114,6 +115,8 @@ def main(args=None):
         rclpy.shutdown()
         return 2
     try:
+        gc.collect()
+        gc.freeze()  # the model and the node live as long as the process: out of the collector's way
         rclpy.spin(node)
         return 0
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
