@@ -17,8 +17,8 @@ mutants, the same tests run on the unmodified copy; they must pass.
 
 T-mutants are the bugs of issue 14's table (each survived the suite before); M-mutants are more
 of the same kind, over the core, the compiled step, aero, frames, messages, the controller and
-the bag code.  A mutant of a core file gets a fresh numba cache (no stale kernel is reused) and the kernels are
-compiled once (core.step.warmup) before its tests run, as scripts/test.sh does.
+the bag code.  A mutant of a core file gets a fresh numba cache (no stale kernel is reused); before tests that
+start node or CLI processes the kernels are compiled once (core.step.warmup), as scripts/test.sh does.
 Not part of CI's test run (it takes 10-30 minutes, mostly numba compiling mutated kernels).
 """
 from __future__ import annotations
@@ -240,9 +240,11 @@ def run_tests(tree: Path, tests, numba_cache: Path, timeout: float) -> tuple[str
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_PYTHON_CHECK_FIELDS="1", OPENBLAS_NUM_THREADS="1")
     cmd = [str(PYTHON), "-m", "pytest", *tests, "-x", "-q", "-m", "not slow", "-p", "no:cacheprovider"]
     t0 = time.monotonic()
-    if (tree / "strainbeam_ros" / "core" / "step" / "warmup.py").exists():
+    spawns = any(t.startswith(("tests/ros/", "tests/cli/")) for t in tests)  # node / CLI processes
+    if spawns and (tree / "strainbeam_ros" / "core" / "step" / "warmup.py").exists():
         # compile the step kernels once, as scripts/test.sh does: node processes the tests start then
-        # load them instead of each compiling under the tests' wall-clock timeouts
+        # load them instead of each compiling under the tests' wall-clock timeouts (in-process tests
+        # compile what they use themselves)
         try:
             w = subprocess.run([str(PYTHON), "-m", "strainbeam_ros.core.step.warmup"], cwd=tree, env=env,
                                capture_output=True, text=True, timeout=timeout)
