@@ -99,8 +99,10 @@ class BagSink:
             custom = case_custom_data(case_ref, overrides)
         self.bag = _Bag(bag_dir, custom_data=custom, **writer_options)
         self.bag.before_close = self._finished
+        # aero/state comes from the aero node in node mode (its QoS), from the solver node when embedded
+        offered = OFFERED_QOS if server is not None else {}
         for topic, ty in outputs.topic_types(case, aero is not None).items():
-            self.bag.add_topic(topic, ty, OFFERED_QOS.get(topic))
+            self.bag.add_topic(topic, ty, offered.get(topic))
         self.bag.add_topic(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray")
         self.aero_mode = "none" if case.aero is None else ("node" if server is not None else "embedded")
         self.messages = 0

@@ -187,3 +187,26 @@ def test_the_offline_qos_table_is_what_the_nodes_offer():
     assert announced(aero_state) == announced(offered_profile(aero_node.STATE_QOS))
     (default,) = yaml.safe_load(DEFAULT_QOS_YAML)
     assert announced(default) == ("reliable", "volatile")  # the solver's create_publisher(..., 10)
+
+
+@pytest.mark.parametrize("argv, aero_state_durability", [
+    (["cantilever_1m", "--modes", "3"], None),  # modal: non-empty modal coordinates
+    (["free_beam_6m"], None),  # free-flying FEM: body state, empty modal fields
+    (["hale_wing_aero", "--aero", "embedded"], "volatile"),  # aero/state from the solver node itself
+])
+def test_offline_bags_of_other_cases_read_through_rosbags_and_mcap_ros2(tmp_path, argv, aero_state_durability):
+    import contextlib
+    import io
+
+    from strainbeam_ros import cli
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(["simulate", *argv, "--duration", "0.02", "--out", str(tmp_path / "out")]) == 0
+    bag = tmp_path / "out" / "bag"
+    info = bag_info(bag)
+    counts = Counter({t.topic: t.message_count for t in info.topics})
+    assert counts["/beam/state"] >= 3 and counts["/diagnostics"] >= 2
+    assert _rosbags_counts(bag) == counts == _mcap_ros2_counts(bag)
+    assert all(len(m.data) % 4 == 0 for m in read_messages(bag))
+    qos = {t.topic: yaml.safe_load(t.offered_qos_profiles)[0]["durability"] for t in info.topics}
+    assert qos.get("/aero/state") == aero_state_durability
