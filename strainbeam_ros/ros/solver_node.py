@@ -300,7 +300,8 @@ class SolverNode(Node):
             return {}
         return {"aero_coupling": self.params["aero_coupling"], "aero_linearizations": c.linearizations,
                 "aero_predicted_steps": c.predicted, "aero_linearization_error": f"{c.linearization_error:.3e}",
-                "aero_linearization_error_max": f"{c.linearization_error_max:.3e}"}
+                "aero_linearization_error_max": f"{c.linearization_error_max:.3e}",
+                "aero_drift_tolerance": f"{c.drift_tolerance:.3e}"}
 
 
 def _stations(case) -> dict:

@@ -32,7 +32,8 @@ extrapolates (cubically) from the last four accepted ones, computed while the so
 publishes its outputs.  The solver uses it if the step's inputs are those of the commit and
 the motion stays within `drift_tolerance` of it (first-order relative change of the loads
 through the non-acceleration components; the loads are affine in the accelerations), and asks
-for a linearization at its own iterate otherwise (LINEARIZE).  Scheme "linearized": the
+for a linearization at its own iterate otherwise (LINEARIZE); a reported error above
+`error_tolerance` halves `drift_tolerance` (the error goes as its square).  Scheme "linearized": the
 same without the predicted answer (a LINEARIZE at the first trial of every step).
 """
 from __future__ import annotations
@@ -294,10 +295,15 @@ class LinearizedLoads:
     motion of the step's last trial (the accepted one) and, in the predicted scheme, asks for the
     next step's linearization, collected at that step's first trial."""
 
-    def __init__(self, provider: Callable, predict: bool = True, drift_tolerance: float = 3e-3):
+    def __init__(self, provider: Callable, predict: bool = True, drift_tolerance: float = 3e-3,
+                 error_tolerance: float = 1e-5):
         self.provider = provider
         self.predict = predict
         self.drift_tolerance = drift_tolerance
+        # a reported linearization error above this (relative load) halves drift_tolerance: the error
+        # goes as its square, so the guard adapts to a more nonlinear regime (gusts, large commands)
+        self.error_tolerance = error_tolerance
+        self.tightened = 0
         self._lin: StripLoads | None = None
         self._inputs = None  # (deflections, wind) the linearization was made for
         self._pending = None  # answer to the last COMMIT (StripLoads, Pending or None)
@@ -341,6 +347,9 @@ class LinearizedLoads:
         if not math.isnan(e):
             self.linearization_error = e
             self.linearization_error_max = max(self.linearization_error_max, e)
+            if e > self.error_tolerance and self.drift_tolerance > 1e-6:
+                self.drift_tolerance *= 0.5
+                self.tightened += 1
 
     def _usable(self, req) -> StripLoads | None:
         if self._pending is not None:

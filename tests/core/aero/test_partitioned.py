@@ -130,3 +130,38 @@ def test_the_jacobian_is_the_derivative_of_the_loads(pair):
     lin = np.einsum("kij,kj->ki", ans.jacobian, d)
     assert np.max(np.abs(lin - central)) < 1e-5 * np.max(np.abs(central))
     assert np.allclose(np.concatenate([ans.force, ans.moment], axis=1), loads(p0), rtol=0, atol=1e-12)
+
+
+def test_a_large_reported_linearization_error_tightens_the_guard():
+    """The solver side halves its drift tolerance when the aero side reports a linearization error
+    above error_tolerance, and asks for a linearization where the motion left the tighter guard."""
+    n = 2
+    J = np.zeros((n, pt.LOAD_WIDTH, pt.MOTION_WIDTH))
+    J[:, 2, 12] = 1.0  # lift per unit velocity x
+    asked = []
+
+    def provider(req):
+        asked.append(req.kind)
+        if req.kind == pt.COMMIT:
+            return None
+        return pt.StripLoads(np.ones((n, 3)), np.ones((n, 3)), J, pt.pack_motion(req.motion), req.step, req.t,
+                             1e-3 if len(asked) > 1 else float("nan"))
+
+    class M:  # a strip motion with every component zero but the velocity
+        def __init__(self, vx):
+            self.R = np.zeros((n, 3, 3))
+            self.p, self.acc, self.omega, self.omega_dot = (np.zeros((n, 3)) for _ in range(4))
+            self.v = np.zeros((n, 3))
+            self.v[:, 0] = vx
+
+    c = pt.LinearizedLoads(provider, predict=False, drift_tolerance=3e-3, error_tolerance=1e-5)
+    step = lambda k, vx: c(pt.LoadRequest(pt.STEP, k, 0.01 * k, 0.01, M(vx), np.eye(3)))  # noqa: E731
+    step(1, 0.0)
+    assert asked == [pt.LINEARIZE]
+    step(1, 2e-3)  # within 3e-3 of the loads: linearized
+    assert asked == [pt.LINEARIZE] and c.drift_tolerance == 3e-3
+    c(pt.LoadRequest(pt.COMMIT, 1, 0.01, 0.0, None, np.eye(3)))
+    step(2, 0.0)  # its answer reports 1e-3 > 1e-5: the guard halves
+    assert c.tightened == 1 and c.drift_tolerance == pytest.approx(1.5e-3)
+    step(2, 2e-3)  # now outside the guard: a new linearization
+    assert asked.count(pt.LINEARIZE) == 3
