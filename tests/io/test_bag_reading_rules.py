@@ -120,3 +120,12 @@ def test_a_sqlite3_bag_is_named_as_such(tmp_path, capsys, form):
         assert cli.main(argv) == 2, argv
         err = capsys.readouterr().err
         assert "sqlite3 storage is not supported (MCAP only)" in err and "not an MCAP file" not in err, argv
+
+
+def test_read_messages_matches_topic_names_both_ways(tmp_path):
+    foreign = _foreign_bag(tmp_path / "foreign")  # stores AAA, ns/BBB, /CCC
+    assert {m.topic for m in rn.read_messages(str(foreign), topics=["/AAA", "CCC"])} == {"AAA", "/CCC"}
+    with BagWriter(tmp_path / "ours") as bag:  # stores /clock
+        bag.add_topic("clock", "rosgraph_msgs/msg/Clock")
+        bag.write("clock", T0, _clock(T0))
+    assert [m.topic for m in rn.read_messages(str(tmp_path / "ours"), topics=["clock"])] == ["/clock"]

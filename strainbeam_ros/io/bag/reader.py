@@ -281,7 +281,10 @@ def read_messages(path, topics: Iterable[str] | None = None, start_ns: int | Non
     files, missing = bag_files(path)
     if warn_missing:
         _warn_missing(path, missing)
-    topics = None if topics is None else set(topics)
+    if topics is not None:  # `beam/state` and `/beam/state` name the same topic, however the bag spells it
+        topics = set(topics)
+        spelled = {_absolute(t): t for t in topic_schemas(path)}
+        topics |= {spelled[_absolute(t)] for t in topics if _absolute(t) in spelled}
     if len(files) == 1:
         yield from _file_messages(files[0], topics, start_ns, end_ns)
         return
@@ -295,6 +298,10 @@ def read_messages(path, topics: Iterable[str] | None = None, start_ns: int | Non
         return
     for file in files:  # a cut file (the last one, typically): file order, as far as it is readable
         yield from _file_messages(file, topics, start_ns, end_ns)
+
+
+def _absolute(topic: str) -> str:
+    return topic if topic.startswith("/") else "/" + topic
 
 
 def topic_schemas(path) -> dict[str, tuple[str, str]]:
