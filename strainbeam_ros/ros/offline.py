@@ -67,10 +67,12 @@ class _Bag(BagWriter):
     before_close = None
 
     def close(self) -> None:
-        if not self._closed and not self._sink.failed and self.before_close is not None:
-            cb, self.before_close = self.before_close, None
-            cb()
-        super().close()
+        try:
+            if not self._closed and not self._sink.failed and self.before_close is not None:
+                cb, self.before_close = self.before_close, None
+                cb()
+        finally:  # a write error in the last status still closes the file (left for repair)
+            super().close()
 
 
 def build(case, aero_mode: str = "node", modes: int | None = None, about: str | None = None):
