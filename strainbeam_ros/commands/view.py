@@ -70,7 +70,7 @@ def load(args):
     if bag.is_dir() and not any(bag.glob("*.mcap")) and (bag / "bag").is_dir():
         bag = bag / "bag"  # the output folder of `strainbeam simulate --out DIR`
     try:
-        files, missing = bag_files(bag)
+        _, missing = bag_files(bag)
         if missing:  # a split bag with a file gone: say so once, show the rest
             print(f"strainbeam: warning: {missing_files_message(args.bag, missing)}", file=sys.stderr, flush=True)
         with warnings.catch_warnings():
