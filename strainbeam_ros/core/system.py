@@ -54,6 +54,7 @@ class Evaluation:
     t: float = 0.0
     work: object = None  # step.s4_residual.Work of this state
     strips: object = None  # step.s3_aero.Strips of this state
+    aero_inputs: object = None  # step.s3_aero.AeroInputs it was evaluated with
 
     def h_accelerations(self, x: np.ndarray) -> np.ndarray:
         """The part of the h accelerations (12 Nn,) that is linear in x: J_he T q_ddot + J_hb beta_dot."""
@@ -177,18 +178,19 @@ class BeamSystem:
         C_BG = np.ascontiguousarray(pose.C_GB.T)
         scale = s4_residual.evaluate(L, Sy, X, W, np.ascontiguousarray(q, float), np.ascontiguousarray(qd, float),
                                      u, C_BG, dynamic, float(load_scale), Ae, AI, SA, float(t))
-        ev = self.evaluation_of(W, SA, dynamic, u, C_BG, t)
+        ev = self.evaluation_of(W, SA, dynamic, u, C_BG, t, AI)
         if with_mass:
             object.__setattr__(ev, "M", self.mass_matrix(ev))
         return ev
 
-    def evaluation_of(self, W, SA, dynamic: bool, u, C_BG, t: float) -> Evaluation:
+    def evaluation_of(self, W, SA, dynamic: bool, u, C_BG, t: float, AI=None) -> Evaluation:
         """The Evaluation whose state is in workspace W (and strips SA); W and SA become its own."""
         kin = stc.kinematics_of(self.asm, W, dynamic)
         aev = self.aero.evaluation_of(SA) if self.aero is not None else None
         return Evaluation(system=self, f=W.f, kin=kin, eps=W.eps.reshape(-1), eps_dot=W.eps_dot.reshape(-1),
                           aero=aev, force_scale=float(W.scal[0]), h_acc0=W.acc0.reshape(-1) if dynamic else None,
-                          beta=np.asarray(u)[:self.n_body], C_BG=C_BG, t=t, work=W, strips=SA)
+                          beta=np.asarray(u)[:self.n_body], C_BG=C_BG, t=t, work=W, strips=SA,
+                          aero_inputs=AI if AI is not None else self.aero_inputs(t, None))
 
     def aero_inputs(self, t: float, inputs: dict | None):
         from .step import s3_aero
@@ -207,7 +209,9 @@ class BeamSystem:
         L, Sy, _, Ae = self._arrays
         n = self.nq + self.nu
         S = np.empty((n, n))
-        iteration_matrix(L, Sy, ev.work, Ae, ev.strips, float(gp), float(bp), S)
+        AI = ev.aero_inputs if ev.aero_inputs is not None else self.aero_inputs(ev.t, None)
+        iteration_matrix(L, Sy, ev.work, Ae, AI, ev.strips, float(gp), float(bp), float(ev.t),
+                         np.ascontiguousarray(ev.C_BG, float), S)
         return S
 
     def mass_matrix(self, ev) -> np.ndarray:

@@ -187,12 +187,13 @@ _STATE_FIELDS = ("eps", "eps_dot", "G", "XiO", "V", "Vd", "Gdd", "XiF", "hd", "a
 
 
 class _CompiledTangent:
-    """S^-1 of the compiled step and its [valid, age, h]: a cache that only sets the convergence rate."""
+    """S^-1 of the compiled step and its [valid, age, h, sub-iterations with it fresh]: a cache that only
+    sets the convergence rate."""
     __slots__ = ("Sinv", "state")
 
     def __init__(self, n: int):
         self.Sinv = np.zeros((n, n))
-        self.state = np.zeros(3)
+        self.state = np.zeros(4)
 
 
 def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams, inputs):
@@ -232,5 +233,5 @@ def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams,
     # scratch arrays are shared: they hold nothing between calls)
     Wc = W._replace(**{k: getattr(W, k).copy() for k in _STATE_FIELDS})
     SAc = type(SA)(*(a.copy() for a in SA))
-    ev = system.evaluation_of(Wc, SAc, True, u1, np.ascontiguousarray(pose1.C_GB.T), t1)
+    ev = system.evaluation_of(Wc, SAc, True, u1, np.ascontiguousarray(pose1.C_GB.T), t1, AI)
     return new, StepInfo(iterations=int(it), residual=float(res), evaluation=ev)

@@ -44,6 +44,7 @@ Strips = namedtuple("Strips", [
     "a1_y", "a1_z",                                          # (ns, 3)
     "F", "M",                                                # (ns, 3) per-length loads in B
     "r_lam",                                                 # (ns, N) Eq. 14 without A lambda_dot
+    "lam",                                                   # (ns, N) the inflow they were evaluated at
 ])
 
 
@@ -51,7 +52,7 @@ def allocate_strips(ns: int, N: int) -> Strips:
     z = np.zeros
     return Strips(R=z((ns, 3, 3)), p=z((ns, 3)), v=z((ns, 3)), om=z((ns, 3)), acc=z((ns, 3)), omd=z((ns, 3)),
                   ydot=z(ns), zdot=z(ns), alpha=z(ns), lam0=z(ns), lift=z(ns), a1_y=z((ns, 3)), a1_z=z((ns, 3)),
-                  F=z((ns, 3)), M=z((ns, 3)), r_lam=z((ns, N)))
+                  F=z((ns, 3)), M=z((ns, 3)), r_lam=z((ns, N)), lam=z((ns, N)))
 
 
 @njit(cache=True)
@@ -117,95 +118,169 @@ def _turbulence(AI, t):
 
 
 @njit(cache=True)
+def _air(Ae, AI, C_BG):
+    """Freestream along -G_y plus the commanded wind, and the up direction, in B."""
+    fr = np.empty(3)
+    up = np.empty(3)
+    for i in range(3):
+        fr[i] = C_BG[i, 0] * AI.wind[0] + C_BG[i, 1] * (AI.wind[1] - Ae.U) + C_BG[i, 2] * AI.wind[2]
+        up[i] = C_BG[i, 2]
+    return fr, up
+
+
+@njit(cache=True)
+def _strip(Ae, AI, j, R, p, v, om, acc, omd, lam_j, t, fr, up, F, M, rl, info, a1y, a1z):
+    """Eq. 13-16 and Eq. 14 (without A lambda_dot) of strip j at motion (R, p, v, om, acc, omd) and inflow
+    lam_j (N,): per-length F, M (3,) in B, rl (N,); info = (y_dot, z_dot, alpha, lambda_0, lift)."""
+    b, d, rho, U = Ae.b, Ae.d, Ae.rho, Ae.U
+    g_amp, g_len, g_start = Ae.gust[0], Ae.gust[1], Ae.gust[2]
+    Va0, Va1, Va2 = fr[0], fr[1], fr[2]
+    Vd0 = Vd1 = Vd2 = 0.0
+    py = p[1]
+    if g_amp != 0.0:
+        # 1-cosine gust whose front enters `start` ahead of B and travels aft with the flow
+        x = U * t - (g_start - py)
+        if x >= 0.0 and x <= g_len:
+            kk = 2.0 * np.pi / g_len
+            wg = 0.5 * g_amp * (1.0 - np.cos(kk * x))
+            wgd = 0.5 * g_amp * kk * U * np.sin(kk * x)
+            Va0 += wg * up[0]
+            Va1 += wg * up[1]
+            Va2 += wg * up[2]
+            Vd0, Vd1, Vd2 = wgd * up[0], wgd * up[1], wgd * up[2]
+    if AI.turb.shape[0] > 0:
+        # frozen Dryden field convected aft: a station y ahead of B meets it y/U earlier
+        h = AI.turb_dt
+        w = _turbulence(AI, t + py / U)
+        wr = (_turbulence(AI, t + 0.5 * h + py / U) - _turbulence(AI, max(t - 0.5 * h, 0.0) + py / U)) / h
+        Va0 += w * up[0]
+        Va1 += w * up[1]
+        Va2 += w * up[2]
+        Vd0 += wr * up[0]
+        Vd1 += wr * up[1]
+        Vd2 += wr * up[2]
+    vr0, vr1, vr2 = v[0] - Va0, v[1] - Va1, v[2] - Va2
+    yd = vr0 * R[0, 1] + vr1 * R[1, 1] + vr2 * R[2, 1]
+    zd = vr0 * R[0, 2] + vr1 * R[1, 2] + vr2 * R[2, 2]
+    ad = om[0] * R[0, 0] + om[1] * R[1, 0] + om[2] * R[2, 0]
+    zdd = acc[0] * R[0, 2] + acc[1] * R[1, 2] + acc[2] * R[2, 2]
+    add = omd[0] * R[0, 0] + omd[1] * R[1, 0] + omd[2] * R[2, 0]
+    l0 = 0.0
+    for n in range(Ae.N):
+        l0 += 0.5 * Ae.b_vec[n] * lam_j[n]
+    l_mc, m_mc, d_mc = eq13(rho, b, d, yd, zd, ad, zdd, add, l0)
+    for f in range(Ae.flap_mask.shape[0]):
+        if Ae.flap_mask[f, j]:
+            T = Ae.flap_T[f]
+            dl, dm = flap_increments(rho, b, yd, AI.deflection[f, 0], AI.deflection[f, 1], 0.0,
+                                     T[0], T[1], T[2], T[3], T[4], T[5], T[6], 1.0)
+            l_mc += dl
+            m_mc += dm
+    # Eq. 15: to the reference axis (the midchord lies d in front of it)
+    l_ra = l_mc
+    m_ra = m_mc + d * l_mc
+    # d/dt of z_dot = v_rel . w_z: acceleration part, the air's rate, the frame rate v_rel . (omega x w_z)
+    wz0, wz1, wz2 = R[0, 2], R[1, 2], R[2, 2]
+    c0 = om[1] * wz2 - om[2] * wz1
+    c1 = om[2] * wz0 - om[0] * wz2
+    c2 = om[0] * wz1 - om[1] * wz0
+    zrate = zdd - (Vd0 * wz0 + Vd1 * wz1 + Vd2 * wz2) + vr0 * c0 + vr1 * c1 + vr2 * c2
+    wdot = -zrate + (0.5 * b - d) * add
+    phi = np.arctan2(zd, yd)
+    cp = np.cos(phi)
+    sp = np.sin(phi)
+    sf = Ae.span_factor[j]
+    for i in range(3):
+        wy = R[i, 1]
+        wz = R[i, 2]
+        a1y[i] = cp * wy + sp * wz
+        a1z[i] = -sp * wy + cp * wz
+        # Eq. 16: {0, d_ra, l_ra} and {m_ra, 0, 0} in a1
+        F[i] = sf * l_ra * a1z[i] + sf * d_mc * a1y[i]
+        M[i] = sf * m_ra * R[i, 0]
+    for n in range(Ae.N):
+        rl[n] = (yd / b) * lam_j[n] - wdot * Ae.c_vec[n]
+    info[0] = yd
+    info[1] = zd
+    info[2] = np.arctan2(-zd, yd)
+    info[3] = l0
+    info[4] = l_ra
+
+
+@njit(cache=True)
 def strip_loads(Ae, AI, S, lam, t, C_BG):
     """Update S.(ydot, zdot, alpha, lam0, lift, a1_y, a1_z, F, M, r_lam) given the motion in S, the inflow
     lambda (ns, N), the time and B's attitude: Eq. 13-16 per strip, and Eq. 14 without A lambda_dot.
     With zero accelerations in S these are the parts `linear_loads` completes."""
-    ns = Ae.n_strips
-    b, d, rho, U = Ae.b, Ae.d, Ae.rho, Ae.U
-    # freestream along -G_y plus the commanded wind, in B
-    fr = np.empty(3)
-    up = np.empty(3)
-    for i in range(3):
-        fr[i] = C_BG[i, 0] * AI.wind[0] + C_BG[i, 1] * (AI.wind[1] - U) + C_BG[i, 2] * AI.wind[2]
-        up[i] = C_BG[i, 2]
-    g_amp, g_len, g_start = Ae.gust[0], Ae.gust[1], Ae.gust[2]
-    has_turb = AI.turb.shape[0] > 0
-    for j in range(ns):
-        Va = np.empty(3)
-        Vad = np.zeros(3)
-        for i in range(3):
-            Va[i] = fr[i]
-        py = S.p[j, 1]
-        if g_amp != 0.0:
-            # 1-cosine gust whose front enters `start` ahead of B and travels aft with the flow
-            x = U * t - (g_start - py)
-            if x >= 0.0 and x <= g_len:
-                kk = 2.0 * np.pi / g_len
-                wg = 0.5 * g_amp * (1.0 - np.cos(kk * x))
-                wgd = 0.5 * g_amp * kk * U * np.sin(kk * x)
-                for i in range(3):
-                    Va[i] += wg * up[i]
-                    Vad[i] = wgd * up[i]
-        if has_turb:
-            # frozen Dryden field convected aft: a station y ahead of B meets it y/U earlier
-            h = AI.turb_dt
-            w = _turbulence(AI, t + py / U)
-            wr = (_turbulence(AI, t + 0.5 * h + py / U) - _turbulence(AI, max(t - 0.5 * h, 0.0) + py / U)) / h
-            for i in range(3):
-                Va[i] += w * up[i]
-                Vad[i] += wr * up[i]
-        vr = np.empty(3)
-        for i in range(3):
-            vr[i] = S.v[j, i] - Va[i]
-        yd = zd = ad = zdd = add = 0.0
-        for i in range(3):
-            yd += vr[i] * S.R[j, i, 1]
-            zd += vr[i] * S.R[j, i, 2]
-            ad += S.om[j, i] * S.R[j, i, 0]
-            zdd += S.acc[j, i] * S.R[j, i, 2]
-            add += S.omd[j, i] * S.R[j, i, 0]
-        l0 = 0.0
-        for n in range(Ae.N):
-            l0 += 0.5 * Ae.b_vec[n] * lam[j, n]
-        l_mc, m_mc, d_mc = eq13(rho, b, d, yd, zd, ad, zdd, add, l0)
-        for f in range(Ae.flap_mask.shape[0]):
-            if Ae.flap_mask[f, j]:
-                T = Ae.flap_T[f]
-                dl, dm = flap_increments(rho, b, yd, AI.deflection[f, 0], AI.deflection[f, 1], 0.0,
-                                         T[0], T[1], T[2], T[3], T[4], T[5], T[6], 1.0)
-                l_mc += dl
-                m_mc += dm
-        # Eq. 15: to the reference axis (the midchord lies d in front of it)
-        l_ra = l_mc
-        m_ra = m_mc + d * l_mc
-        # d/dt of z_dot = v_rel . w_z: acceleration part, the air's rate, the frame rate v_rel . (omega x w_z)
-        o = S.om[j]
-        wz0, wz1, wz2 = S.R[j, 0, 2], S.R[j, 1, 2], S.R[j, 2, 2]
-        c0 = o[1] * wz2 - o[2] * wz1
-        c1 = o[2] * wz0 - o[0] * wz2
-        c2 = o[0] * wz1 - o[1] * wz0
-        zrate = zdd - (Vad[0] * wz0 + Vad[1] * wz1 + Vad[2] * wz2) + vr[0] * c0 + vr[1] * c1 + vr[2] * c2
-        wdot = -zrate + (0.5 * b - d) * add
-        phi = np.arctan2(zd, yd)
-        cp = np.cos(phi)
-        sp = np.sin(phi)
-        sf = Ae.span_factor[j]
-        for i in range(3):
-            wy = S.R[j, i, 1]
-            wz = S.R[j, i, 2]
-            S.a1_y[j, i] = cp * wy + sp * wz
-            S.a1_z[j, i] = -sp * wy + cp * wz
-            # Eq. 16: {0, d_ra, l_ra} and {m_ra, 0, 0} in a1
-            S.F[j, i] = sf * l_ra * S.a1_z[j, i] + sf * d_mc * S.a1_y[j, i]
-            S.M[j, i] = sf * m_ra * S.R[j, i, 0]
-        for n in range(Ae.N):
-            S.r_lam[j, n] = (yd / b) * lam[j, n] - wdot * Ae.c_vec[n]
-        S.ydot[j] = yd
-        S.zdot[j] = zd
-        S.alpha[j] = np.arctan2(-zd, yd)
-        S.lam0[j] = l0
-        S.lift[j] = l_ra
+    fr, up = _air(Ae, AI, C_BG)
+    info = np.empty(5)
+    for j in range(Ae.n_strips):
+        _strip(Ae, AI, j, S.R[j], S.p[j], S.v[j], S.om[j], S.acc[j], S.omd[j], lam[j], t, fr, up,
+               S.F[j], S.M[j], S.r_lam[j], info, S.a1_y[j], S.a1_z[j])
+        S.ydot[j] = info[0]
+        S.zdot[j] = info[1]
+        S.alpha[j] = info[2]
+        S.lam0[j] = info[3]
+        S.lift[j] = info[4]
+
+
+@njit(cache=True)
+def sensitivities(Ae, AI, S, lam, t, C_BG, D):
+    """Update D (ns, 6 + N, 12): derivatives of each strip's (F, M, Eq. 14 rows) with respect to its frame's
+    rotation theta (R -> exp(theta^) R), its position, velocity and angular velocity (3 each), by central
+    differences of `_strip` (what the iteration matrix needs of the loads' dependence on the motion:
+    the aerodynamic stiffness through the pitch of the section, and the damping)."""
+    fr, up = _air(Ae, AI, C_BG)
+    N = Ae.N
+    info = np.empty(5)
+    a1 = np.empty(3)
+    a2 = np.empty(3)
+    Fp = np.empty(3)
+    Mp = np.empty(3)
+    Fm = np.empty(3)
+    Mm = np.empty(3)
+    rp = np.empty(N)
+    rm = np.empty(N)
+    for j in range(Ae.n_strips):
+        for c in range(12):
+            grp = c // 3
+            i = c % 3
+            if grp == 1 and Ae.gust[0] == 0.0 and AI.turb.shape[0] == 0:
+                D[j, :, c] = 0.0  # the loads depend on position only through a gust or turbulence
+                continue
+            hv = 1e-6 * max(1.0, Ae.U) if grp == 2 else 1e-6
+            for sgn in range(2):
+                e = hv if sgn == 0 else -hv
+                R = S.R[j].copy()
+                p = S.p[j].copy()
+                v = S.v[j].copy()
+                om = S.om[j].copy()
+                if grp == 0:
+                    # rotate every axis about B's axis i by e (exact rotation)
+                    ce = np.cos(e)
+                    se_ = np.sin(e)
+                    k1 = (i + 1) % 3
+                    k2 = (i + 2) % 3
+                    for col in range(3):
+                        x1 = S.R[j, k1, col]
+                        x2 = S.R[j, k2, col]
+                        R[k1, col] = ce * x1 - se_ * x2
+                        R[k2, col] = se_ * x1 + ce * x2
+                elif grp == 1:
+                    p[i] += e
+                elif grp == 2:
+                    v[i] += e
+                else:
+                    om[i] += e
+                if sgn == 0:
+                    _strip(Ae, AI, j, R, p, v, om, S.acc[j], S.omd[j], lam[j], t, fr, up, Fp, Mp, rp, info, a1, a2)
+                else:
+                    _strip(Ae, AI, j, R, p, v, om, S.acc[j], S.omd[j], lam[j], t, fr, up, Fm, Mm, rm, info, a1, a2)
+            for k in range(3):
+                D[j, k, c] = (Fp[k] - Fm[k]) / (2.0 * hv)
+                D[j, 3 + k, c] = (Mp[k] - Mm[k]) / (2.0 * hv)
+            for n in range(N):
+                D[j, 6 + n, c] = (rp[n] - rm[n]) / (2.0 * hv)
 
 
 @njit(cache=True)

@@ -190,6 +190,7 @@ def evaluate(L, Sy, X, W, q, qd, u, C_BG, dynamic, load_scale, Ae, AI, SA, t):
         W.Mn[:] += load_scale * Ma
     if Ae.n_strips:
         lam = u[Sy.n_body:].reshape(Ae.n_strips, Ae.N)
+        SA.lam[:] = lam
         k3.strip_motion(Ae.strip_node, G, W.hd, W.acc0, beta, dynamic, SA)
         k3.strip_loads(Ae, AI, SA, lam, t, C_BG)
         k3.lump(Ae.strip_node, Ae.strip_length, SA.F, W.Fn)
@@ -310,10 +311,11 @@ def mass_matrix(L, Sy, W, out):
 
 
 @njit(cache=True)
-def iteration_matrix(L, Sy, W, Ae, SA, gp, bp, out):
+def iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t, C_BG, out):
     """Update out = d r / d x for the sub-iterations (generalized-alpha: dq/dx = b', dq_dot/dx = du/dx = g'):
     the columns of `linear` (mass, apparent mass, inflow rows) + g' C + b' K, and with aerodynamics the
-    lift's z_dot damping, the lambda_0 coupling of the loads and the y_dot/b lambda term of Eq. 14.
+    loads' and Eq. 14's dependence on the strips' pose and velocity (s3_aero.sensitivities: the
+    aerodynamic stiffness and damping), the lambda_0 coupling of the loads and the y_dot/b lambda term.
     The derivatives of M, of the gyroscopic terms and of the other loads are left out: they set the
     convergence rate of the sub-iterations, not what they converge to."""
     n = out.shape[0]
@@ -322,26 +324,48 @@ def iteration_matrix(L, Sy, W, Ae, SA, gp, bp, out):
     Nn = L.n_nodes
     e = np.zeros(n)
     col = np.empty(n)
-    ha = np.empty((Nn, 4, 3))
     b, d, rho = Ae.b, Ae.d, Ae.rho
+    D = np.zeros((Ae.n_strips, 6 + Ae.N, 12))
+    if Ae.n_strips:
+        k3.sensitivities(Ae, AI, SA, SA.lam, t, C_BG, D)
     for j in range(n):
+        if j >= nqb:
+            # an inflow rate moves nothing structural (no apparent mass): its column is A in its strip's block
+            s, m = (j - nqb) // Ae.N, (j - nqb) % Ae.N
+            col[:] = 0.0
+            for r in range(Ae.N):
+                col[nqb + s * Ae.N + r] = Ae.A[r, m]
+            for i in range(n):
+                out[i, j] = col[i]
+            continue
         e[j] = 1.0
         linear(L, Sy, W, Ae, SA, e, col)
         e[j] = 0.0
         if Ae.n_strips and j < nq:
-            # z_dot damping of the lift through q_dot = q_dot_pred + g' x: dl/dz_dot = -2 pi rho b y_dot
-            k1.h_rates(W.G[:Nn], W.tw[:Nn], ha)
+            # the loads' and Eq. 14's dependence on the strips' pose (b') and velocity (g'): the column's
+            # station twist moves strip k by d theta = omega, d p = v + omega x p (sensitivities D)
             F = np.zeros((Nn, 3))
             M = np.zeros((Nn, 3))
             fs = np.zeros((Ae.n_strips, 3))
             ms = np.zeros((Ae.n_strips, 3))
             for s in range(Ae.n_strips):
                 k = Ae.strip_node[s]
-                dz = ha[k, 0, 0] * W.G[k, 0, 2] + ha[k, 0, 1] * W.G[k, 1, 2] + ha[k, 0, 2] * W.G[k, 2, 2]
-                dl = -2.0 * np.pi * rho * b * SA.ydot[s] * dz * gp * Ae.span_factor[s]
-                for i in range(3):
-                    fs[s, i] = dl * SA.a1_z[s, i]
-                    ms[s, i] = d * dl * W.G[k, i, 0]
+                th0, th1, th2 = W.tw[k, 0], W.tw[k, 1], W.tw[k, 2]
+                p0, p1, p2 = W.G[k, 0, 3], W.G[k, 1, 3], W.G[k, 2, 3]
+                dp0 = W.tw[k, 3] + th1 * p2 - th2 * p1
+                dp1 = W.tw[k, 4] + th2 * p0 - th0 * p2
+                dp2 = W.tw[k, 5] + th0 * p1 - th1 * p0
+                for r in range(6 + Ae.N):
+                    v = ((bp * D[s, r, 0] + gp * D[s, r, 9]) * th0 + (bp * D[s, r, 1] + gp * D[s, r, 10]) * th1
+                         + (bp * D[s, r, 2] + gp * D[s, r, 11]) * th2
+                         + (bp * D[s, r, 3] + gp * D[s, r, 6]) * dp0 + (bp * D[s, r, 4] + gp * D[s, r, 7]) * dp1
+                         + (bp * D[s, r, 5] + gp * D[s, r, 8]) * dp2)
+                    if r < 3:
+                        fs[s, r] = v
+                    elif r < 6:
+                        ms[s, r - 3] = v
+                    else:
+                        col[nqb + s * Ae.N + (r - 6)] += v
             k3.lump(Ae.strip_node, Ae.strip_length, fs, F)
             k3.lump(Ae.strip_node, Ae.strip_length, ms, M)
             _minus_generalized(L, Sy, W, F, M, col)
@@ -375,3 +399,4 @@ def iteration_matrix(L, Sy, W, Ae, SA, gp, bp, out):
                 for i in range(nqb):
                     out[i, c] += w * g[i]
                 out[c, c] += gp * SA.ydot[s] / b
+

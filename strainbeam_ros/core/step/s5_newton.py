@@ -28,10 +28,36 @@ LARGE_SYSTEM = 256
 
 
 @njit(cache=True)
+def invert(S, m, N, out):
+    """out = S^-1 for S = [[A, B], [C, D]] with A (m, m) and D block-diagonal in N x N blocks (the inflow
+    states: Eq. 14 couples each strip's states only), by the Schur complement A - B D^-1 C: an m x m
+    inverse and the blocks', instead of the whole matrix's."""
+    n = S.shape[0]
+    if m == n:
+        out[:, :] = np.linalg.inv(S)
+        return
+    A = S[:m, :m]
+    B = S[:m, m:]
+    C = S[m:, :m]
+    Dinv = np.zeros((n - m, n - m))
+    for k in range((n - m) // N):
+        a = k * N
+        Dinv[a:a + N, a:a + N] = np.linalg.inv(S[m + a:m + a + N, m + a:m + a + N])
+    DC = np.dot(Dinv, np.ascontiguousarray(C))
+    BD = np.dot(np.ascontiguousarray(B), Dinv)
+    Sc = np.linalg.inv(np.ascontiguousarray(A) - np.dot(np.ascontiguousarray(B), DC))
+    out[:m, :m] = Sc
+    out[:m, m:] = -np.dot(Sc, BD)
+    out[m:, :m] = -np.dot(DC, Sc)
+    out[m:, m:] = Dinv + np.dot(DC, np.dot(Sc, BD))
+
+
+@njit(cache=True)
 def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangent_max_age,
          q, qd, qdd, a, u, u_dot, a_u, zeta, P_B, x_prev, has_prev,
          Sinv, tangent_state, out_x, out_q, out_qd, out_a, out_u, out_au, out_zeta, out_P):
-    """Advance one step of size h to t1.  tangent_state = [valid, age, h of the stored S^-1]; updated.
+    """Advance one step of size h to t1.  tangent_state = [valid, age, h of the stored S^-1, sub-iterations
+    of the last step that formed it at its predictor]; updated.
     Writes the accepted accelerations x = (q_ddot, u_dot), q, q_dot, a, u, a_u, pose into out_*.
     Returns (status, iterations, relative residual)."""
     am, af, g, b = coeffs[0], coeffs[1], coeffs[2], coeffs[3]
@@ -50,11 +76,16 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
     bp = h * h * b * (1 - af) / (1 - am)
     if n > LARGE_SYSTEM:
         refresh_it = refresh_it + 2
+    # a reused matrix is refreshed when its step needs more sub-iterations than a fresh one did
+    # (tangent_state[3], measured at the last refresh) or than refresh_it: where the left-out
+    # derivatives set the rate (a large-amplitude LCO: ~5 per step), refreshing would not help
+    thr = max(refresh_it, int(tangent_state[3]) + 1)
     reuse = (tangent_state[0] > 0 and tangent_state[1] < tangent_max_age and tangent_state[2] == h
              and n > SMALL_SYSTEM)
     stale = not reuse
     age = tangent_state[1] + 1 if reuse else 0.0
     fresh = False
+    formed_at = 0
     q1 = np.empty(nq)
     qd1 = np.empty(nq)
     a1 = np.empty(nq)
@@ -89,10 +120,11 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
         if it == 1:
             scale_f = max(np.sqrt(nr), np.sqrt(nf), fscale, 1e-300)
         if stale:
-            k4.iteration_matrix(L, Sy, W, Ae, SA, gp, bp, S)
-            Sinv[:, :] = np.linalg.inv(S)
+            k4.iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t1, C_BG, S)
+            invert(S, n - Ae.n_strips * Ae.N if Ae.n_strips else n, Ae.N, Sinv)
             stale = False
             fresh = True
+            formed_at = it
             age = 0.0
         dx[:] = np.dot(Sinv, r)  # BLAS gemv: the one O(n^2) operation of a sub-iteration
         rn = 0.0
@@ -119,12 +151,15 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             out_au[:] = au1
             out_zeta[:] = zeta1
             out_P[:] = P1
-            keep = it <= refresh_it
+            if formed_at == 1:
+                tangent_state[3] = it  # what a matrix fresh at the predictor achieves
+                thr = max(refresh_it, it + 1)
+            keep = it <= thr
             tangent_state[0] = 1.0 if keep else 0.0
             tangent_state[1] = age
             tangent_state[2] = h
             return CONVERGED, it, res
-        if it == refresh_it and not fresh and age > 0:
+        if it == thr and not fresh and age > 0:
             stale = True  # a stale matrix is slowing the iteration: refresh it at the next iterate
         for i in range(n):
             x[i] += dx[i]
