@@ -33,7 +33,10 @@ publishes its outputs.  The solver uses it if the step's inputs are those of the
 the motion stays within `drift_tolerance` of it (first-order relative change of the loads
 through the non-acceleration components; the loads are affine in the accelerations), and asks
 for a linearization at its own iterate otherwise (LINEARIZE); a reported error above
-`error_tolerance` halves `drift_tolerance` (the error goes as its square).  Scheme "linearized": the
+`error_tolerance` halves `drift_tolerance` (the error goes as its square).  With a
+linearization at hand the iteration matrix takes the aero tangent from it (J chained with the
+motion's dependence on the accelerations: the aerodynamic stiffness the condensed tangent
+leaves out included), so the sub-iterations converge faster to the same step.  Scheme "linearized": the
 same without the predicted answer (a LINEARIZE at the first trial of every step).
 """
 from __future__ import annotations
@@ -363,6 +366,10 @@ class LinearizedLoads:
             return None
         if not _same_inputs(self._inputs, (req.deflections, req.wind)):
             return None
+        if self._last is None or self._last.step != req.step:
+            # the step's first trial is the integrator's predictor: where the sub-iterations start, not
+            # where they end; the guard watches the iterates that follow (they approach the accepted one)
+            return lin
         dm = (pack_motion(req.motion) - lin.point)[:, NONLINEAR_COLUMNS]
         J = lin.jacobian[:, :, NONLINEAR_COLUMNS]
         first = np.max(np.abs(np.einsum("kij,kj->ki", J, dm)))
@@ -462,6 +469,12 @@ class PartitionedSystem:
         S = np.zeros((nq + nb, nq + nb))
         S[:, :] = ev.M
         S[:nq, :nq] += gp * base.C_q + bp * base.K_q
+        lin = self.provider._lin if isinstance(self.provider, LinearizedLoads) else None
+        if lin is not None and lin.jacobian is not None:
+            S_aero = _linearized_tangent(self, ev, lin.jacobian, gp, bp)
+            if S_aero is not None:
+                S[:nq, :nq] += S_aero
+                return S
         m = self.model
         aev = m.evaluate(ev.kin, ev.beta, np.zeros(m.n_states), ev.t, ev.C_BG, None, dynamic=True,
                          deflections=getattr(ev, "deflections", None), wind=getattr(ev, "wind", None))
@@ -471,6 +484,34 @@ class PartitionedSystem:
         S_ll = m.inflow_tangent(aev, gp)
         S[:nq, :nq] += S_qq - S_ql @ np.linalg.solve(S_ll, S_lq)
         return S
+
+
+def _linearized_tangent(psys, ev, J: np.ndarray, gp: float, bp: float) -> np.ndarray | None:
+        """d(-Q_aero)/dx of the linearized loads L0 + J (m(x) - m0): the step's load derivatives with
+        respect to the strip motion (aerodynamic stiffness and damping, apparent mass, the inflow's
+        response: all in J) chained with the strip motion's first-order dependence on x
+        (d p = b' J_p, d R = (b' J_theta) x R, d v = g' J_p, d omega = g' J_theta, d acc = J_p,
+        d omega_dot = J_theta; the rates of the Jacobians are left out, as in the structural part).
+        None when the strip Jacobians are not available (the condensed tangent is used then)."""
+        try:
+            from .strips import _strip_jacobians
+
+            Jp, Jt, P, Th = _strip_jacobians(psys.model, ev.kin, psys.structure.T)
+        except (ImportError, AttributeError):
+            return None
+        R = psys.model.strip_motion(ev.kin, ev.beta, None, dynamic=False).R
+        n, _, nq = Jp.shape
+        M = np.zeros((n, MOTION_WIDTH, nq))
+        dtheta = bp * np.transpose(Jt, (0, 2, 1))  # (n, nq, 3)
+        for c in range(3):  # column c of R: rows 3 a + c of the packed rotation
+            M[:, [c, 3 + c, 6 + c], :] = np.transpose(np.cross(dtheta, R[:, None, :, c]), (0, 2, 1))
+        M[:, 9:12] = bp * Jp
+        M[:, 12:15] = gp * Jp
+        M[:, 15:18] = Jp
+        M[:, 18:21] = gp * Jt
+        M[:, 21:24] = Jt
+        dL = np.einsum("kij,kjn->kin", J, M)  # (n, 6, nq)
+        return -(np.einsum("kin,kim->nm", P, dL[:, :3]) + np.einsum("kin,kim->nm", Th, dL[:, 3:]))
 
 
 def _copy(ev: Evaluation, cls, **changes):

@@ -165,3 +165,38 @@ def test_a_large_reported_linearization_error_tightens_the_guard():
     assert c.tightened == 1 and c.drift_tolerance == pytest.approx(1.5e-3)
     step(2, 2e-3)  # now outside the guard: a new linearization
     assert asked.count(pt.LINEARIZE) == 3
+
+
+def test_the_iteration_matrix_carries_the_derivative_of_the_linearized_loads():
+    """In the linearized schemes the aero part of the iteration matrix is J (the loads' derivatives
+    with respect to the strip motion) chained with the motion's dependence on the accelerations: it
+    matches central differences of the step's aero residual (the structure's removed) closely."""
+    case = load_case(resolve_case_path("hale_wing_aero"), ["transient.perturbation=1.0"])
+    emb, _, _ = solvers.build_system(case)
+    params = ga.AlphaParams.of(case.transient)
+    part, _ = pt.in_process(emb, params)
+    s = solvers.initial(part, case)
+    h = case.transient.dt
+    for _ in range(50):
+        s, _ = ga.step(part, s, h, params, pt.step_inputs(None, s.index + 1, h))
+        pt.commit(part, s.index, s.t)
+    am, af, g, b = params.coefficients
+    gp, bp = h * g * (1 - af) / (1 - am), h * h * b * (1 - af) / (1 - am)
+    inputs = pt.step_inputs(None, s.index + 1, h)
+
+    def aero_residual(x):
+        a1 = ((1 - af) * x + af * s.qdd - am * s.a) / (1 - am)
+        q1 = s.q + h * s.qd + h * h * ((0.5 - b) * s.a + b * a1)
+        qd1 = s.qd + h * ((1 - g) * s.a + g * a1)
+        ev = part.evaluate(q1, qd1, s.u, s.pose, s.t + h, with_mass=False, inputs=inputs)
+        structural = part.structure.evaluate(q1, qd1, s.u, s.pose, s.t + h, with_mass=False)
+        return ev.residual(x) - structural.residual(x), ev
+
+    x0 = 2 * s.qdd - s.x_prev
+    _, ev0 = aero_residual(x0)
+    d = 1e-4 * max(np.linalg.norm(x0), 1.0) / np.sqrt(x0.size)
+    D = np.column_stack([(aero_residual(x0 + d * e)[0] - aero_residual(x0 - d * e)[0]) / (2 * d)
+                         for e in np.eye(x0.size)])
+    S = pt._linearized_tangent(part, ev0, pt.coupling_of(part)._lin.jacobian, gp, bp)
+    assert S is not None
+    assert np.linalg.norm(S - D) < 5e-3 * np.linalg.norm(D)
