@@ -47,11 +47,12 @@ def test_transient_follows_the_embedded_one_with_the_same_work(pair):
     assert swing > 1e-4  # the seeded motion is there to compare
     # both satisfy the same discrete equations; they differ by the sub-iteration tolerance only
     assert np.max(np.abs(ze - zp)) < 1e-3 * swing
-    # one exchange per sub-iterate: the condensed aero tangent keeps the monolithic iteration count
+    # one exchange per sub-iterate; the condensed aero tangent (no aerodynamic stiffness: the exact
+    # scheme has no load derivatives) costs at most one sub-iteration more than the monolithic step
     steps = rp.steps
     n_step_calls = sum(1 for k in calls if k == pt.STEP)
     assert n_step_calls == sum(rp.iterations[1:])
-    assert np.mean(rp.iterations[1:]) < np.mean(re.iterations[1:]) + 0.5
+    assert np.mean(rp.iterations[1:]) < np.mean(re.iterations[1:]) + 1.0
     # every accepted step was committed: the aero side holds exactly the solver's last state
     assert server.committed.step == steps and server.trial is None
     assert server.committed.t == pytest.approx(rp.t[-1])
@@ -88,6 +89,8 @@ def test_linearized_schemes_follow_the_embedded_one_with_one_answer_per_step(pai
     assert re.error is None and rp.error is None
     ze, zp = np.array(re.tip_displacement), np.array(rp.tip_displacement)
     assert np.max(np.abs(ze - zp)) < 1e-3 * np.ptp(ze[:, 2])
+    # the iteration matrix from the load derivatives: the monolithic step's work
+    assert np.mean(rp.iterations[1:]) < np.mean(re.iterations[1:]) + 0.5
     steps = rp.steps
     linearize = sum(1 for k, _ in calls if k == pt.LINEARIZE)
     assert not any(k == pt.STEP for k, _ in calls)  # no sub-iterate goes to the aero side
