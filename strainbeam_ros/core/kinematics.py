@@ -20,7 +20,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .step.s1_kinematics import chain_kinematics
+from .step.s1_kinematics import evaluate as stations
 
 @dataclass(frozen=True)
 class Chain:
@@ -155,22 +155,8 @@ def h_wrench(G: np.ndarray, f_h: np.ndarray) -> np.ndarray:
 def evaluate(chain: Chain, eps: np.ndarray, eps_dot: np.ndarray | None = None) -> ChainState:
     """Frames, Jacobian twists and (if eps_dot is given) velocities and the J_dot*eps_dot term of every
     station of one chain, by the compiled stage step.s1_kinematics (the one implementation)."""
-    n = chain.n_elements
-    arr = chain.arrays
-    K = chain.n_stations
-    e = np.asarray(eps, float).reshape(n, 4)
-    dyn = eps_dot is not None
-    ed = np.asarray(eps_dot, float).reshape(n, 4) if dyn else np.zeros((n, 4))
-    G = np.empty((K, 4, 4))
-    XiO = np.empty((K, 6, 4))
-    V = np.zeros((K, 6))
-    Vd = np.zeros((K, 6))
-    Gdd = np.zeros((K, 4, 4))
-    Gs = np.empty((n, 4, 4))
-    XiF = np.empty((n, 6, 4))
-    chain_kinematics(arr[0], arr[1], arr[2], arr[3], arr[4], arr[5], arr[6], e, ed, dyn, G, Gs, XiF, XiO, V, Vd,
-                     Gdd, np.zeros((n, 6)), np.zeros((n, 6)))
-    return ChainState(chain=chain, G=G, Xi_full=XiF, Xi_own=XiO, G_ddot=Gdd if dyn else None, V=V if dyn else None)
+    G, XiF, XiO, V, Gdd = stations(*chain.arrays, eps, eps_dot)
+    return ChainState(chain=chain, G=G, Xi_full=XiF, Xi_own=XiO, G_ddot=Gdd, V=V)
 
 
 def h_vector(G: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import kinematics as kin
-from .step.s1_kinematics import (chain_kinematics, generalized as generalized_k, h_of, h_rates as k1_h_rates,
+from .step.s1_kinematics import (evaluate as stations, generalized as generalized_k, h_of, h_rates as k1_h_rates,
                                  h_wrench as h_wrench_k, station_twists)
 from .lie import rotation_matrix
 from .model import Case, DistributedLoad, PointLoad, Structure
@@ -252,29 +252,16 @@ class Kinematics:
 def kinematics(asm: Assembly, eps: np.ndarray, eps_dot: np.ndarray | None = None) -> Kinematics:
     """Kinematics of every station at a strain state (and rate), by the compiled stage s1."""
     L = asm.layout
-    E = L.el_ds.shape[0]
-    K = L.st_el.shape[0]
     Nn = asm.n_nodes
-    dyn = eps_dot is not None
-    e = np.ascontiguousarray(eps, float).reshape(E, 4)
-    ed = np.ascontiguousarray(eps_dot, float).reshape(E, 4) if dyn else np.zeros((E, 4))
-    G = np.empty((K, 4, 4))
-    XiO = np.empty((K, 6, 4))
-    V = np.zeros((K, 6))
-    Vd = np.zeros((K, 6))
-    Gdd = np.zeros((K, 4, 4))
-    XiF = np.empty((E, 6, 4))
-    chain_kinematics(L.el_ds, L.el_parent, L.el_end, L.el_member, L.roots, L.st_el, L.st_sigma, e, ed, dyn,
-                     G, np.empty((E, 4, 4)), XiF, XiO, V, Vd, Gdd, np.zeros((E, 6)), np.zeros((E, 6)))
+    G, XiF, XiO, V, Gdd = stations(L.el_ds, L.el_parent, L.el_end, L.el_member, L.roots, L.st_el, L.st_sigma,
+                                   eps, eps_dot)
     hd = hdd = None
-    if dyn:
+    if eps_dot is not None:
         hd = np.empty((Nn, 4, 3))
         k1_h_rates(G[:Nn], V[:Nn], hd)
-        hdd = np.empty((Nn, 4, 3))
-        h_of(Gdd[:Nn], hdd)
-        hd, hdd = hd.reshape(-1), hdd.reshape(-1)
-    return Kinematics(asm=asm, G_st=G, XiF=XiF, XiO=XiO, h_ddot_rel=hdd, h_dot_rel=hd, V=V if dyn else None,
-                      G_ddot_st=Gdd if dyn else None)
+        hd = hd.reshape(-1)
+        hdd = _h_of(Gdd[:Nn])
+    return Kinematics(asm=asm, G_st=G, XiF=XiF, XiO=XiO, h_ddot_rel=hdd, h_dot_rel=hd, V=V, G_ddot_st=Gdd)
 
 
 def kinematics_of(asm: Assembly, W, dynamic: bool) -> Kinematics:

@@ -111,7 +111,7 @@ def chain_kinematics(el_ds, el_parent, el_end, el_member, roots, st_el, st_sigma
     """Update station frames G (K,4,4), element start frames Gs (E,4,4), Jacobian twists XiF (E,6,4)
     and XiO (K,6,4), and if `dynamic`: station velocities V (K,6), accelerations at zero strain
     acceleration Vd (K,6), Gdd (K,4,4), element start velocities/accelerations (E,6), given strains
-    eps (E,4) and rates eps_dot (E,4).  Elements must be topologically sorted (parent < e);
+    eps (E,4) and rates eps_dot (E,4) (V, Vd, Gdd are left as they are when not `dynamic`).  Elements must be topologically sorted (parent < e);
     an element with el_parent < 0 starts at its member's root frame roots[el_member[e]]."""
     E_n = el_ds.shape[0]
     K = st_el.shape[0]
@@ -129,8 +129,6 @@ def chain_kinematics(el_ds, el_parent, el_end, el_member, roots, st_el, st_sigma
             xid[e, 1] = eps_dot[e, 2]
             xid[e, 2] = eps_dot[e, 3]
             xid[e, 3] = eps_dot[e, 0]
-    dummy6 = np.zeros(6)
-    dummy44 = np.zeros((4, 4))
     v6 = np.empty((6, 6))
     m4 = np.empty((2, 4, 4))
     m6 = np.empty((6, 6))
@@ -150,12 +148,8 @@ def chain_kinematics(el_ds, el_parent, el_end, el_member, roots, st_el, st_sigma
                     Vstart[e, i] = V[el_end[p], i]
                     Vdstart[e, i] = Vd[el_end[p], i]
         k = el_end[e]
-        if dynamic:
-            _station(Gs[e], xi[e], xid[e], el_ds[e], Vstart[e], Vdstart[e], True, G[k], XiO[k], V[k], Vd[k],
-                     Gdd[k], v6, m4, m6, m3)
-        else:
-            _station(Gs[e], xi[e], xid[e], el_ds[e], Vstart[e], Vdstart[e], False, G[k], XiO[k], dummy6,
-                     dummy6, dummy44, v6, m4, m6, m3)
+        _station(Gs[e], xi[e], xid[e], el_ds[e], Vstart[e], Vdstart[e], dynamic, G[k], XiO[k], V[k], Vd[k],
+                 Gdd[k], v6, m4, m6, m3)
         XiF[e] = XiO[k]
     # every other station (mid nodes, load stations) from its element's start
     for k in range(K):
@@ -170,12 +164,8 @@ def chain_kinematics(el_ds, el_parent, el_end, el_member, roots, st_el, st_sigma
                 Vd[k] = 0.0
                 Gdd[k] = 0.0
             continue
-        if dynamic:
-            _station(Gs[e], xi[e], xid[e], st_sigma[k], Vstart[e], Vdstart[e], True, G[k], XiO[k], V[k], Vd[k],
-                     Gdd[k], v6, m4, m6, m3)
-        else:
-            _station(Gs[e], xi[e], xid[e], st_sigma[k], Vstart[e], Vdstart[e], False, G[k], XiO[k], dummy6,
-                     dummy6, dummy44, v6, m4, m6, m3)
+        _station(Gs[e], xi[e], xid[e], st_sigma[k], Vstart[e], Vdstart[e], dynamic, G[k], XiO[k], V[k], Vd[k],
+                 Gdd[k], v6, m4, m6, m3)
 
 
 @njit(cache=True)
@@ -273,3 +263,21 @@ def generalized(el_child, el_mid, el_end, XiF, XiO, W, Q):
             for i in range(6):
                 s += XiF[e, i, c] * D[e, i] + XiO[m, i, c] * W[m, i]
             Q[e, c] = s
+
+
+def evaluate(el_ds, el_parent, el_end, el_member, roots, st_el, st_sigma, eps, eps_dot=None):
+    """(G, XiF, XiO, V, Gdd) of every station, allocated here: `chain_kinematics` for callers outside the
+    step (one member's chain, a whole structure); V and Gdd are None without eps_dot."""
+    E = el_ds.shape[0]
+    K = st_el.shape[0]
+    dyn = eps_dot is not None
+    e = np.ascontiguousarray(eps, float).reshape(E, 4)
+    ed = np.ascontiguousarray(eps_dot, float).reshape(E, 4) if dyn else np.zeros((E, 4))
+    G = np.empty((K, 4, 4))
+    XiO = np.empty((K, 6, 4))
+    V = np.zeros((K, 6))
+    Gdd = np.zeros((K, 4, 4))
+    XiF = np.empty((E, 6, 4))
+    chain_kinematics(el_ds, el_parent, el_end, el_member, roots, st_el, st_sigma, e, ed, dyn, G,
+                     np.empty((E, 4, 4)), XiF, XiO, V, np.zeros((K, 6)), Gdd, np.zeros((E, 6)), np.zeros((E, 6)))
+    return G, XiF, XiO, (V if dyn else None), (Gdd if dyn else None)
