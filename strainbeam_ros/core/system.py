@@ -67,7 +67,8 @@ class Evaluation:
         sysm = self.system
         L, _, _, Ae = sysm._arrays
         out = np.empty(self.f.shape[0])
-        linear(L, sysm._arrays[1], self.work, Ae, self.strips, np.ascontiguousarray(x, float), out)
+        AI = self.aero_inputs if self.aero_inputs is not None else sysm.aero_inputs(self.t, None)
+        linear(L, sysm._arrays[1], self.work, Ae, AI, self.strips, np.ascontiguousarray(x, float), out)
         return out
 
     def mass_times(self, x: np.ndarray) -> np.ndarray:

@@ -339,6 +339,24 @@ class LinearizedLoads:
         self._lin, self._last, self._pending = None, None, None
         return self.provider(req)
 
+    def for_step(self, step: int, t: float, deflections=None, wind=None) -> StripLoads | None:
+        """The linearization a step may start from before any of its motion is known (the one answered to
+        the last COMMIT), or None; for a solver that iterates on it itself (the compiled step)."""
+        self._last = None
+        lin = self._usable(LoadRequest(STEP, step, t, 0.0, None, np.eye(3), deflections, wind))
+        if lin is not None:
+            self.predicted += 1
+        return lin
+
+    def linearize(self, req: LoadRequest) -> StripLoads:
+        """A linearization at the motion of `req` (a STEP trial), asked of the aero side."""
+        self.linearizations += 1
+        return self._ask(replace(req, kind=LINEARIZE), (req.deflections, req.wind))
+
+    def accepted(self, req: LoadRequest) -> None:
+        """The step's accepted trial (its motion is what the COMMIT carries)."""
+        self._last = req
+
     def _ask(self, req, inputs) -> StripLoads:
         ans = self.provider(req)
         self._note(ans)

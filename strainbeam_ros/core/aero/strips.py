@@ -140,10 +140,12 @@ class AeroModel:
         w = np.zeros(3) if wind is None else np.asarray(wind, float)
         tu = self.turbulence
         if tu is None:
-            return k3.AeroInputs(wind=w, deflection=defl, turb=np.zeros(0), turb_t0=0.0, turb_dt=1.0)
+            return k3.AeroInputs(wind=w, deflection=defl, turb=np.zeros(0), turb_t0=0.0, turb_dt=1.0,
+                                 **k3.no_linearization())
         # cover t plus a margin for the stations ahead of B (frozen field) and the rate's half step
         tu.velocity(t + 1.0 + 100.0 / self.settings.speed, 0.0)
-        return k3.AeroInputs(wind=w, deflection=defl, turb=tu._cache, turb_t0=float(tu.t_start), turb_dt=float(tu.dt))
+        return k3.AeroInputs(wind=w, deflection=defl, turb=tu._cache, turb_t0=float(tu.t_start), turb_dt=float(tu.dt),
+                             **k3.no_linearization())
 
     def strip_motion(self, k: stc.Kinematics, beta, acc=None, dynamic: bool = True) -> StripMotion:
         """The strips' kinematics in B from the beam's: `acc` (12 Nn,) are h accelerations (relative to B),

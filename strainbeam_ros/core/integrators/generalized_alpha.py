@@ -129,6 +129,8 @@ def step(system: BeamSystem, s: State, dt: float, params: AlphaParams,
     A structure without aerodynamics steps in compiled code (step.s5_newton), entered once."""
     if type(system) is BeamSystem and not (system.aero is not None and system.n_body):
         return _step_compiled(system, s, dt, params, inputs)
+    if _compiled_partition(system):
+        return _step_partitioned(system, s, dt, params, inputs)
     am, af, g, b = params.coefficients
     h = dt
     nq = system.nq
@@ -222,7 +224,7 @@ def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams,
         np.ascontiguousarray(s.a, float), np.ascontiguousarray(s.u, float), np.ascontiguousarray(s.u_dot, float),
         np.ascontiguousarray(s.a_u, float), np.asarray(s.pose.zeta, float), np.asarray(s.pose.P_B, float),
         np.ascontiguousarray(x_prev, float), has_prev, tan.Sinv, tan.state,
-        out_x, q1, qd1, a1, u1, au1, z1, P1)
+        out_x, q1, qd1, a1, u1, au1, z1, P1, 0.0, np.empty((0, 24)))
     if status != s5_newton.CONVERGED:
         raise ConvergenceError(s.index + 1, t1, res, it)
     pose1 = Pose(zeta=z1, P_B=P1) if system.n_body else s.pose
@@ -234,4 +236,86 @@ def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams,
     Wc = W._replace(**{k: getattr(W, k).copy() for k in _STATE_FIELDS})
     SAc = type(SA)(*(a.copy() for a in SA))
     ev = system.evaluation_of(Wc, SAc, True, u1, np.ascontiguousarray(pose1.C_GB.T), t1, AI)
+    return new, StepInfo(iterations=int(it), residual=float(res), evaluation=ev)
+
+
+def _compiled_partition(system) -> bool:
+    """A partitioned system whose loads come linearized (aero.partitioned's linearized schemes) steps in
+    compiled code on them; the exact scheme (an exchange per sub-iterate) keeps the loop above."""
+    if not hasattr(system, "provider"):
+        return False
+    from ..aero.partitioned import coupling_of
+    return coupling_of(system) is not None and not system.structure.n_body
+
+
+_PARTITION_STRIPS: dict = {}
+
+
+def _step_partitioned(system, s: State, dt: float, params: AlphaParams, inputs):
+    """One step of a partitioned system in compiled code (step.s5_newton.step): the sub-iterations run on the
+    aero side's loads linearized about a strip motion, given before the step (predicted at the last COMMIT)
+    or asked for at the motion where the kernel hands back (none yet, or an iterate that drifted beyond the
+    coupling's guard); the accepted motion goes out with the COMMIT (solvers.trajectory)."""
+    from ..aero import partitioned as pt
+    from ..step import s3_aero, s5_newton
+    from ..system import step_inputs_arrays
+
+    coupling = pt.coupling_of(system)
+    base, model = system.structure, system.model
+    L, Sy, _, _ = base._arrays
+    W = base.workspace
+    Ae = model.kernel_arrays
+    SA = _PARTITION_STRIPS.get(id(model))
+    if SA is None or SA.F.shape[0] != Ae.n_strips:
+        SA = _PARTITION_STRIPS[id(model)] = s3_aero.allocate_strips(Ae.n_strips, Ae.N)
+    inputs = inputs or {}
+    ex = inputs.get("coupling")
+    step_no = ex.step if ex is not None else s.index + 1
+    defl, wind = inputs.get("deflections"), inputs.get("wind")
+    nq, nu = system.nq, system.nu
+    n = nq + nu
+    t1 = s.t + dt
+    X = step_inputs_arrays(base, t1, inputs)
+    AI0 = model.kernel_inputs(t1, defl, wind)
+    C_BG = np.ascontiguousarray(s.pose.C_GB.T)
+    tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _CompiledTangent(n)
+    has_prev = s.x_prev is not None
+    x_prev = s.x_prev if has_prev else np.zeros(n)
+    out_x = np.empty(n)
+    q1, qd1, a1 = np.empty(nq), np.empty(nq), np.empty(nq)
+    u1, au1 = np.empty(nu), np.empty(nu)
+    z1, P1 = np.empty(4), np.empty(3)
+    motion = np.empty((Ae.n_strips, 24))
+    lin = coupling.for_step(step_no, t1, defl, wind)
+
+    def request(m):
+        return pt.LoadRequest(pt.STEP, step_no, t1, dt, pt.unpack_motion(m), C_BG, defl, wind)
+
+    for _ in range(8):
+        if lin is None:
+            AI = AI0._replace(lin_active=True)
+        else:
+            AI = AI0._replace(lin_active=True, lin_L0=np.ascontiguousarray(np.concatenate([lin.force, lin.moment], 1)),
+                              lin_J=np.ascontiguousarray(lin.jacobian, float), lin_m0=np.ascontiguousarray(lin.point))
+        status, it, res = s5_newton.step(
+            L, Sy, X, W, Ae, AI, SA, t1, dt, np.array(params.coefficients), params.max_iterations,
+            params.tolerance, params.tangent_refresh_iterations, float(params.tangent_max_age),
+            np.ascontiguousarray(s.q, float), np.ascontiguousarray(s.qd, float), np.ascontiguousarray(s.qdd, float),
+            np.ascontiguousarray(s.a, float), np.ascontiguousarray(s.u, float), np.ascontiguousarray(s.u_dot, float),
+            np.ascontiguousarray(s.a_u, float), np.asarray(s.pose.zeta, float), np.asarray(s.pose.P_B, float),
+            np.ascontiguousarray(x_prev, float), has_prev, tan.Sinv, tan.state,
+            out_x, q1, qd1, a1, u1, au1, z1, P1, float(coupling.drift_tolerance), motion)
+        if status in (s5_newton.NEED_LINEARIZATION, s5_newton.DRIFTED):
+            lin = coupling.linearize(request(motion))
+            continue
+        break
+    if status != s5_newton.CONVERGED:
+        raise ConvergenceError(s.index + 1, t1, res, it)
+    coupling.accepted(request(motion))
+    new = State(t=t1, q=q1, qd=qd1, qdd=out_x[:nq].copy(), a=a1, u=u1, u_dot=out_x[nq:].copy(), a_u=au1,
+                pose=s.pose, index=s.index + 1, tangent=tan if tan.state[0] > 0 else None,
+                x_prev=np.concatenate([s.qdd, s.u_dot]))
+    Wc = W._replace(**{k: getattr(W, k).copy() for k in _STATE_FIELDS})
+    ev = base.evaluation_of(Wc, base.strip_workspace, True, u1, C_BG, t1)
+    ev = pt._copy(ev, pt.CoupledEvaluation, system=system, exchange=ex, deflections=defl, wind=wind)
     return new, StepInfo(iterations=int(it), residual=float(res), evaluation=ev)

@@ -36,7 +36,16 @@ AeroInputs = namedtuple("AeroInputs", [
     "deflection",    # (nf, 2) delta, delta_dot per surface (clipped to its limits)
     "turb",          # (M,) Dryden samples (empty: no turbulence)
     "turb_t0", "turb_dt",
+    # the loads of another process linearized about a strip motion (the partitioned coupling):
+    # per strip L = L0 + J (m - m0), m the motion packed as aero.partitioned.MOTION_FIELDS
+    "lin_active",    # bool: use them instead of the strip model's own loads and inflow
+    "lin_L0",        # (ns, 6) force, moment per length
+    "lin_J",         # (ns, 6, 24)
+    "lin_m0",        # (ns, 24)
 ])
+
+# packed motion columns (aero.partitioned.MOTION_FIELDS): R row-major, p, v, acc, omega, omega_dot
+_MR, _MP, _MV, _MA, _MW, _MWD = 0, 9, 12, 15, 18, 21
 
 Strips = namedtuple("Strips", [
     "R", "p", "v", "om", "acc", "omd",                      # motion in B (ns, 3, 3) / (ns, 3)
@@ -336,4 +345,50 @@ def no_aero() -> Aero:
 
 
 def no_inputs() -> AeroInputs:
-    return AeroInputs(wind=np.zeros(3), deflection=np.zeros((0, 2)), turb=np.zeros(0), turb_t0=0.0, turb_dt=1.0)
+    return AeroInputs(wind=np.zeros(3), deflection=np.zeros((0, 2)), turb=np.zeros(0), turb_t0=0.0, turb_dt=1.0,
+                      **no_linearization())
+
+
+def no_linearization() -> dict:
+    return dict(lin_active=False, lin_L0=np.zeros((0, 6)), lin_J=np.zeros((0, 6, 24)), lin_m0=np.zeros((0, 24)))
+
+
+@njit(cache=True)
+def pack(S, j, acc, omd, out):
+    """out (24,) = strip j's motion packed as aero.partitioned.MOTION_FIELDS, with accelerations acc, omd."""
+    for r in range(3):
+        for c in range(3):
+            out[_MR + 3 * r + c] = S.R[j, r, c]
+    for i in range(3):
+        out[_MP + i] = S.p[j, i]
+        out[_MV + i] = S.v[j, i]
+        out[_MA + i] = acc[i]
+        out[_MW + i] = S.om[j, i]
+        out[_MWD + i] = omd[i]
+
+
+@njit(cache=True)
+def linearized_loads(AI, S):
+    """Update S.F, S.M (per length, in B) = L0 + J (m - m0) at the strips' motion in S (zero-x accelerations);
+    returns the largest first-order change through the non-acceleration components relative to the
+    largest load (what the drift guard of the linearized coupling watches)."""
+    m = np.empty(24)
+    big = 1e-300
+    first = 0.0
+    for j in range(S.F.shape[0]):
+        pack(S, j, S.acc[j], S.omd[j], m)
+        for r in range(6):
+            big = max(big, abs(AI.lin_L0[j, r]))
+            tot = AI.lin_L0[j, r]
+            nl = 0.0
+            for c in range(24):
+                dv = AI.lin_J[j, r, c] * (m[c] - AI.lin_m0[j, c])
+                tot += dv
+                if c < _MA or (c >= _MW and c < _MWD):
+                    nl += dv
+            first = max(first, abs(nl))
+            if r < 3:
+                S.F[j, r] = tot
+            else:
+                S.M[j, r - 3] = tot
+    return first / big

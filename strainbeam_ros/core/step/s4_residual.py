@@ -189,10 +189,13 @@ def evaluate(L, Sy, X, W, q, qd, u, C_BG, dynamic, load_scale, Ae, AI, SA, t):
         W.Fn[:] += load_scale * Fa
         W.Mn[:] += load_scale * Ma
     if Ae.n_strips:
-        lam = u[Sy.n_body:].reshape(Ae.n_strips, Ae.N)
-        SA.lam[:] = lam
         k3.strip_motion(Ae.strip_node, G, W.hd, W.acc0, beta, dynamic, SA)
-        k3.strip_loads(Ae, AI, SA, lam, t, C_BG)
+        if AI.lin_active:
+            W.scal[1] = k3.linearized_loads(AI, SA)
+        else:
+            lam = u[Sy.n_body:].reshape(Ae.n_strips, Ae.N)
+            SA.lam[:] = lam
+            k3.strip_loads(Ae, AI, SA, lam, t, C_BG)
         k3.lump(Ae.strip_node, Ae.strip_length, SA.F, W.Fn)
         k3.lump(Ae.strip_node, Ae.strip_length, SA.M, W.Mn)
     wr = np.empty((Nn, 6))
@@ -207,7 +210,7 @@ def evaluate(L, Sy, X, W, q, qd, u, C_BG, dynamic, load_scale, Ae, AI, SA, t):
     project(Sy, tot, W.f)
     for i in range(Sy.n_body):
         W.f[nq + i] = QB[i] - RB[i]
-    if Ae.n_strips:
+    if Ae.n_strips and not AI.lin_active:
         W.f[nq + Sy.n_body:] = SA.r_lam.reshape(-1)
     # the residual's yardstick: the elastic and external forces in balance
     k2.elastic(L.K_el, L.damping, W.eps, L.eps0, W.eps_dot, False, el)
@@ -253,7 +256,7 @@ def mass_times(L, Sy, W, x, out):
 
 
 @njit(cache=True)
-def linear(L, Sy, W, Ae, SA, x, out):
+def linear(L, Sy, W, Ae, AI, SA, x, out):
     """Update out = the part of r linear in x = (q_ddot, beta_dot, lambda_dot): the generalized mass, the
     apparent mass of Eq. 13 and A lambda_dot - c w_dot(x) of Eq. 14, so r(x) = linear(x) + f exactly."""
     nqb = Sy.K_q.shape[0] + Sy.n_body
@@ -267,6 +270,26 @@ def linear(L, Sy, W, Ae, SA, x, out):
     k1.h_rates(W.G[:Nn], W.tw[:Nn], ha)
     F = np.zeros((Nn, 3))
     M = np.zeros((Nn, 3))
+    if AI.lin_active:
+        # the linearized loads are affine in the strips' accelerations: J's acceleration columns
+        fs = np.zeros((Ae.n_strips, 3))
+        ms = np.zeros((Ae.n_strips, 3))
+        omd = np.empty(3)
+        for j in range(Ae.n_strips):
+            k = Ae.strip_node[j]
+            k3.angular_rate(W.G[k, 0:3, 0:3], ha[k, 1:4], omd)
+            for r in range(6):
+                v = 0.0
+                for i in range(3):
+                    v += AI.lin_J[j, r, k3._MA + i] * ha[k, 0, i] + AI.lin_J[j, r, k3._MWD + i] * omd[i]
+                if r < 3:
+                    fs[j, r] = v
+                else:
+                    ms[j, r - 3] = v
+        k3.lump(Ae.strip_node, Ae.strip_length, fs, F)
+        k3.lump(Ae.strip_node, Ae.strip_length, ms, M)
+        _minus_generalized(L, Sy, W, F, M, out)
+        return
     rl = np.empty((Ae.n_strips, Ae.N))
     k3.linear_loads(Ae, SA, W.G, ha, x[nqb:].reshape(Ae.n_strips, Ae.N), F, M, rl)
     _minus_generalized(L, Sy, W, F, M, out)
@@ -326,7 +349,28 @@ def iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t, C_BG, out):
     col = np.empty(n)
     b, d, rho = Ae.b, Ae.d, Ae.rho
     D = np.zeros((Ae.n_strips, 6 + Ae.N, 12))
-    if Ae.n_strips:
+    if Ae.n_strips and AI.lin_active:
+        # the linearized loads' own derivatives: rotation theta moves R by theta^ R (row-major columns)
+        for s in range(Ae.n_strips):
+            for c in range(3):
+                for r in range(6):
+                    dR = 0.0
+                    for a in range(3):
+                        for b_ in range(3):
+                            # d R[a, b_] / d theta_c = (e_c x R[:, b_])[a]
+                            a1 = (a + 1) % 3
+                            a2 = (a + 2) % 3
+                            w = 0.0
+                            if c == a1:
+                                w = SA.R[s, a2, b_]
+                            elif c == a2:
+                                w = -SA.R[s, a1, b_]
+                            dR += AI.lin_J[s, r, k3._MR + 3 * a + b_] * w
+                    D[s, r, c] = dR
+                    D[s, r, 3 + c] = AI.lin_J[s, r, k3._MP + c]
+                    D[s, r, 6 + c] = AI.lin_J[s, r, k3._MV + c]
+                    D[s, r, 9 + c] = AI.lin_J[s, r, k3._MW + c]
+    elif Ae.n_strips:
         k3.sensitivities(Ae, AI, SA, SA.lam, t, C_BG, D)
     for j in range(n):
         if j >= nqb:
@@ -339,7 +383,7 @@ def iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t, C_BG, out):
                 out[i, j] = col[i]
             continue
         e[j] = 1.0
-        linear(L, Sy, W, Ae, SA, e, col)
+        linear(L, Sy, W, Ae, AI, SA, e, col)
         e[j] = 0.0
         if Ae.n_strips and j < nq:
             # the loads' and Eq. 14's dependence on the strips' pose (b') and velocity (g'): the column's
@@ -364,7 +408,7 @@ def iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t, C_BG, out):
                         fs[s, r] = v
                     elif r < 6:
                         ms[s, r - 3] = v
-                    else:
+                    elif not AI.lin_active:
                         col[nqb + s * Ae.N + (r - 6)] += v
             k3.lump(Ae.strip_node, Ae.strip_length, fs, F)
             k3.lump(Ae.strip_node, Ae.strip_length, ms, M)
@@ -374,7 +418,7 @@ def iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t, C_BG, out):
     for i in range(nq):
         for j in range(nq):
             out[i, j] += gp * Sy.C_q[i, j] + bp * Sy.K_q[i, j]
-    if Ae.n_strips:
+    if Ae.n_strips and not AI.lin_active:
         N = Ae.N
         prb2 = np.pi * rho * b * b
         for s in range(Ae.n_strips):

@@ -13,10 +13,12 @@ import numpy as np
 from numba import njit
 
 from ..rigid_body import advance_pose, quat_to_matrix
+from . import s1_kinematics as k1
+from . import s3_aero as k3
 from . import s4_residual as k4
 
-# status codes
-CONVERGED, NOT_CONVERGED, NOT_FINITE = 0, 1, 2
+# status codes; the last two ask the caller for a linearization of the partitioned loads at out_motion
+CONVERGED, NOT_CONVERGED, NOT_FINITE, NEED_LINEARIZATION, DRIFTED = 0, 1, 2, 3, 4
 # up to this many unknowns (a modal solution) the iteration matrix is formed at every step's predictor:
 # its columns cost less than one residual evaluation and the exact-at-the-predictor matrix saves
 # sub-iterations (cantilever, 3 modes: 2.14 instead of 2.74 per step)
@@ -53,9 +55,30 @@ def invert(S, m, N, out):
 
 
 @njit(cache=True)
+def motion(L, Sy, W, Ae, SA, x, out):
+    """out (ns, 24): the strips' full motion at the iterate x last evaluated into W (the zero-x motion in SA
+    plus the accelerations of x), packed as aero.partitioned.MOTION_FIELDS."""
+    Nn = L.n_nodes
+    nqb = Sy.K_q.shape[0] + Sy.n_body
+    r = np.empty(nqb)
+    k4.mass_times(L, Sy, W, x[:nqb], r)  # leaves the station twists of x in W.tw
+    ha = np.empty((Nn, 4, 3))
+    k1.h_rates(W.G[:Nn], W.tw[:Nn], ha)
+    acc = np.empty(3)
+    omd = np.empty(3)
+    for j in range(Ae.n_strips):
+        k = Ae.strip_node[j]
+        k3.angular_rate(W.G[k, 0:3, 0:3], ha[k, 1:4], omd)
+        for i in range(3):
+            acc[i] = SA.acc[j, i] + ha[k, 0, i]
+            omd[i] += SA.omd[j, i]
+        k3.pack(SA, j, acc, omd, out[j])
+
+
+@njit(cache=True)
 def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangent_max_age,
          q, qd, qdd, a, u, u_dot, a_u, zeta, P_B, x_prev, has_prev,
-         Sinv, tangent_state, out_x, out_q, out_qd, out_a, out_u, out_au, out_zeta, out_P):
+         Sinv, tangent_state, out_x, out_q, out_qd, out_a, out_u, out_au, out_zeta, out_P, drift_tol, out_motion):
     """Advance one step of size h to t1.  tangent_state = [valid, age, h of the stored S^-1, sub-iterations
     of the last step that formed it at its predictor]; updated.
     Writes the accepted accelerations x = (q_ddot, u_dot), q, q_dot, a, u, a_u, pose into out_*.
@@ -110,7 +133,15 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             zeta1, P1 = advance_pose(zeta, P_B, u[0:6], u1[0:6], h)
         C_BG = quat_to_matrix(zeta1).T.copy()
         fscale = k4.evaluate(L, Sy, X, W, q1, qd1, u1, C_BG, True, 1.0, Ae, AI, SA, t1)
-        k4.linear(L, Sy, W, Ae, SA, x, r)
+        if AI.lin_active:
+            # the partitioned loads, linearized by the aero side about a motion: the predictor runs on
+            # whatever it was given; an iterate that moved too far from it (first-order change above
+            # drift_tol) or no linearization at all hands the motion back for a new one
+            if AI.lin_L0.shape[0] == 0 or (it > 1 and W.scal[1] > drift_tol):
+                motion(L, Sy, W, Ae, SA, x, out_motion)
+                tangent_state[0] = 0.0 if AI.lin_L0.shape[0] == 0 else tangent_state[0]
+                return (NEED_LINEARIZATION if AI.lin_L0.shape[0] == 0 else DRIFTED), it, 0.0
+        k4.linear(L, Sy, W, Ae, AI, SA, x, r)
         nr = 0.0
         nf = 0.0
         for i in range(n):
@@ -121,7 +152,7 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             scale_f = max(np.sqrt(nr), np.sqrt(nf), fscale, 1e-300)
         if stale:
             k4.iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t1, C_BG, S)
-            invert(S, n - Ae.n_strips * Ae.N if Ae.n_strips else n, Ae.N, Sinv)
+            invert(S, nq + Sy.n_body, Ae.N, Sinv)  # the inflow states (if any) follow q and beta
             stale = False
             fresh = True
             formed_at = it
@@ -142,6 +173,8 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             tangent_state[0] = 0.0
             return NOT_FINITE, it, res
         if dxn < tol or res < tol:
+            if AI.lin_active:
+                motion(L, Sy, W, Ae, SA, x, out_motion)
             for i in range(n):
                 out_x[i] = x[i]
             out_q[:] = q1

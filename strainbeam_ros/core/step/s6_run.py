@@ -87,6 +87,7 @@ def run(L, Sy, X, W, Ae, AI, SA, t0, h, n_steps, every, coeffs, max_it, tol, ref
     P1 = np.empty(3)
     nodes = np.empty((L.n_nodes, 3))
     vec = np.empty(18)
+    no_motion = np.empty((0, 24))
     rec = 0
     res = 0.0
     for s in range(n_steps):
@@ -100,7 +101,7 @@ def run(L, Sy, X, W, Ae, AI, SA, t0, h, n_steps, every, coeffs, max_it, tol, ref
                 X.dl_factor[i - P] = f
         status, it, res = k5.step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, max_age,
                                   q, qd, qdd, a, u, u_dot, a_u, zeta, P_B, x_prev, has_prev, Sinv,
-                                  tangent_state, out_x, q1, qd1, a1, u1, au1, z1, P1)
+                                  tangent_state, out_x, q1, qd1, a1, u1, au1, z1, P1, 0.0, no_motion)
         if status != k5.CONVERGED:
             return s, status, res, rec
         for i in range(nq):
