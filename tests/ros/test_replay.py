@@ -458,17 +458,29 @@ def test_a_controller_re_runs_against_a_recorded_flight(tmp_path):
     try:
         probe.spin_until(lambda: probe.node.count_subscribers("/strain_gauges/root_torsion") >= 1
                          and probe.node.count_publishers("/control_surfaces/command") >= 1, what="the controller")
-        probe.spin(0.3)
+        # handshake: a reading of our own, stamped before the flight, until its answer comes back, so
+        # the controller's command publisher has matched us (repeating it leaves the law's state as is:
+        # same stamp, same strain, zero command)
+        pre = _stamp(StrainGauge(name="root_torsion", strain=3e-4, true_strain=3e-4, valid=True), T0 - 10 * MS)
+        gauge_pub = probe.node.create_publisher(StrainGauge, "/strain_gauges/root_torsion", 10)
+        t_end = time.monotonic() + 30
+        while not commands and time.monotonic() < t_end:
+            gauge_pub.publish(pre)  # again until answered: a publish before the match is lost
+            probe.ex.spin_once(timeout_sec=0.1)
+        assert commands, "the controller never answered"
         # the player holds the first reading until the controller has matched it
         player = spawn_cli(domain, str(path), "--topics", "/strain_gauges/root_torsion", "--clock",
                            "--wait-for-subscribers", "1")
         code, out = probe.wait_exit(player)
         assert code == 0, out
-        probe.spin(0.3)
+        flight = lambda: [c for c in commands if c.header.stamp.sec * 1_000_000_000 + c.header.stamp.nanosec >= T0]
+        probe.spin_until(lambda: len(flight()) >= len(readings), timeout=10.0, what="every command")
     finally:
         probe.close()
+    assert {c.header.stamp.sec * 1_000_000_000 + c.header.stamp.nanosec for c in commands[:-len(readings)]} == {T0 - 10 * MS}
+    commands = commands[-len(readings):]
     assert [c.header.stamp.sec * 1_000_000_000 + c.header.stamp.nanosec for c in commands] == [t for t, _ in readings]
-    state, expected = sf.WashoutState(), []
+    state, expected = sf.update(sf.StrainGains(), sf.WashoutState(), (T0 - 10 * MS) / 1e9, 3e-4)[0], []
     for t, eps in readings:
         state, delta = sf.update(sf.StrainGains(), state, t / 1e9, eps)
         expected.append(delta)
