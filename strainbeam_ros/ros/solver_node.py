@@ -27,6 +27,7 @@ import time
 
 import numpy as np
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import JointState
@@ -389,6 +390,8 @@ def run(node: SolverNode):
         node._diagnose(message="finished")
     # let the last messages leave before the process ends
     for _ in range(20):
+        if not rclpy.ok():
+            break
         rclpy.spin_once(node, timeout_sec=0.01)
 
 
@@ -409,6 +412,10 @@ def main(args=None):
         return 0 if node.failed is None else 3
     except KeyboardInterrupt:
         return 130
+    except ExternalShutdownException:
+        # SIGTERM (or another owner) shut the context down while the loop was waiting in spin_once: a
+        # requested stop, not a failure (the run's outputs so far are published)
+        return 0 if node.failed is None else 3
     finally:
         node.destroy_node()
         if rclpy.ok():
