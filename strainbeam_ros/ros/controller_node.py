@@ -29,6 +29,8 @@ PARAMETERS = {
     "enabled": True,
 }
 
+QUEUE_DEPTH = 1000
+
 
 class ControllerNode(Node):
     def __init__(self):
@@ -39,8 +41,10 @@ class ControllerNode(Node):
         self.p = p
         self.gains = sf.StrainGains(float(p["gain"]), float(p["washout"]), float(p["limit"]))
         self.filter = sf.WashoutState()
-        self.pub = self.create_publisher(JointState, "control_surfaces/command", 10)
-        self.create_subscription(StrainGauge, f"strain_gauges/{p['gauge']}", self._on_gauge, 10)
+        # every reading must be answered (the law's state and the lock-step solver count on it): queues
+        # for 10 s of readings at 100 Hz, so a stalled process (a loaded machine) loses none of them
+        self.pub = self.create_publisher(JointState, "control_surfaces/command", QUEUE_DEPTH)
+        self.create_subscription(StrainGauge, f"strain_gauges/{p['gauge']}", self._on_gauge, QUEUE_DEPTH)
         self.commands = 0
 
     def _on_gauge(self, msg: StrainGauge):

@@ -12,8 +12,9 @@ import time
 
 
 def warmup() -> float:
-    """Run one step of each kind of system (FEM, modal, free-flying, embedded aero with a flap, gust and
-    turbulence, static, modes) on small synthetic cases; returns the seconds it took."""
+    """Run a few steps of each kind of system (FEM, modal, free-flying, embedded aero with a flap, gust and
+    turbulence, static, the partitioned coupling's two sides), in blocks and one step at a time, on small
+    synthetic cases; returns the seconds it took."""
     import numpy as np
 
     from ..model import (Aero, BodyInitial, Case, ControlSurface, Gust, Member, PointLoad, Section,
@@ -31,10 +32,22 @@ def warmup() -> float:
     aero = Aero(speed=10.0, density=1.0, chord=0.2, control_surfaces=(ControlSurface("f", 0, 0.5, 1.0, 0.75),),
                 gust=Gust(amplitude=0.1), turbulence=Turbulence(sigma=0.1))
     wing = Case("warm-aero", Structure((mem,)), aero=aero)
+    from ..aero import partitioned
+    from ..integrators import generalized_alpha as ga
+
+    def each_step(state, info):  # a watcher makes simulate enter the step once per step (as the nodes do)
+        return None
+
     for case, modes in ((clamped, None), (clamped, 2), (free, None), (wing, None)):
         system, _, _ = solvers.build_system(case, modes=modes)
         solvers.simulate(case, system, duration=2e-3, dt=1e-3, record_nodes=False)
-    solvers.static(solvers.build_system(wing)[0], wing.static)
+        solvers.simulate(case, system, duration=2e-3, dt=1e-3, record_nodes=False, on_step=each_step)
+    system = solvers.build_system(wing)[0]
+    solvers.static(system, wing.static)
+    # the aero node's side (inflow server, linearization) and the solver's partitioned step, both schemes
+    for scheme in ("predicted", "exact"):
+        psys, _ = partitioned.in_process(system, ga.AlphaParams.of(wing.transient), scheme)
+        solvers.simulate(wing, psys, duration=3e-3, dt=1e-3, record_nodes=False)
     return time.perf_counter() - t0
 
 
