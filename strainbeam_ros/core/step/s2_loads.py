@@ -93,18 +93,13 @@ def _rot(R, v, out):
 
 
 @njit(cache=True)
-def node_loads(G, C_BG, F_in, M_in, follower, F, M):
-    """Accumulate nodal forces/moments (in B) into F, M (Nn,3): rows of F_in, M_in are in G
-    (dead) or in the node's w frame (follower)."""
-    tmp = np.empty(3)
-    for k in range(F.shape[0]):
-        R = G[k, 0:3, 0:3] if follower else C_BG
-        _rot(R, F_in[k], tmp)
-        for i in range(3):
-            F[k, i] += tmp[i]
-        _rot(R, M_in[k], tmp)
-        for i in range(3):
-            M[k, i] += tmp[i]
+def _add_load(G, C_BG, k, follower, force, moment, w, F, M):
+    """Add w R force to F[k] and w R moment to M[k]: R = C^BG for a dead load (given in G), the node's own
+    frame for a follower load (given in its w frame)."""
+    R = G[k, 0:3, 0:3] if follower else C_BG
+    for i in range(3):
+        F[k, i] += w * (R[i, 0] * force[0] + R[i, 1] * force[1] + R[i, 2] * force[2])
+        M[k, i] += w * (R[i, 0] * moment[0] + R[i, 1] * moment[1] + R[i, 2] * moment[2])
 
 
 @njit(cache=True)
@@ -114,7 +109,6 @@ def distributed(seg_a, seg_b, seg_w, G, C_BG, weight, force, moment, follower, f
     Nn = F.shape[0]
     fn = np.zeros((Nn, 3))
     mn = np.zeros((Nn, 3))
-    tmp = np.empty(3)
     any_load = False
     for d in range(weight.shape[0]):
         if factor[d] == 0.0:
@@ -122,15 +116,8 @@ def distributed(seg_a, seg_b, seg_w, G, C_BG, weight, force, moment, follower, f
         any_load = True
         for k in range(Nn):
             w = weight[d, k] * factor[d]
-            if w == 0.0:
-                continue
-            R = G[k, 0:3, 0:3] if follower[d] else C_BG
-            _rot(R, force[d], tmp)
-            for i in range(3):
-                fn[k, i] += w * tmp[i]
-            _rot(R, moment[d], tmp)
-            for i in range(3):
-                mn[k, i] += w * tmp[i]
+            if w != 0.0:
+                _add_load(G, C_BG, k, follower[d], force[d], moment[d], w, fn, mn)
     if not any_load:
         return
     out = np.empty((Nn, 3))
@@ -144,20 +131,10 @@ def distributed(seg_a, seg_b, seg_w, G, C_BG, weight, force, moment, follower, f
 def applied(G, C_BG, node, weight, force, moment, follower, F, M):
     """Accumulate loads commanded at run time into F, M (Nn,3): load a acts on nodes node[a] (2,)
     with weights weight[a] (2,) (linear, like h), in G (dead) or in the node's w frame (follower)."""
-    tmp = np.empty(3)
     for a in range(node.shape[0]):
         for j in range(2):
-            k = node[a, j]
-            w = weight[a, j]
-            if w == 0.0:
-                continue
-            R = G[k, 0:3, 0:3] if follower[a] else C_BG
-            _rot(R, force[a], tmp)
-            for i in range(3):
-                F[k, i] += w * tmp[i]
-            _rot(R, moment[a], tmp)
-            for i in range(3):
-                M[k, i] += w * tmp[i]
+            if weight[a, j] != 0.0:
+                _add_load(G, C_BG, node[a, j], follower[a], force[a], moment[a], weight[a, j], F, M)
 
 
 @njit(cache=True)
