@@ -128,6 +128,11 @@ class AeroModel:
                        c_vec=np.ascontiguousarray(self.c_vec, float),
                        gust=np.array([g.amplitude, g.length, g.start], float), flap_mask=flap_mask, flap_T=flap_T)
 
+    @cached_property
+    def strip_workspace(self) -> "k3.Strips":
+        """Per-strip results of the compiled stage 3 for a solver that steps on this model's strips."""
+        return k3.allocate_strips(self.n_strips, self.N)
+
     def kernel_inputs(self, t: float, deflections: dict | None = None, wind=None) -> "k3.AeroInputs":
         """What stage 3 needs at time t: the wind (in G), the surfaces' clipped deflections and rates, and
         the turbulence samples covering t (grown on demand, deterministic)."""

@@ -198,25 +198,20 @@ class _CompiledTangent:
         self.state = np.zeros(4)
 
 
-def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams, inputs):
+def _kernel_step(L, Sy, X, W, Ae, AI, SA, s: State, dt: float, params: AlphaParams, tan, drift_tol, motion):
+    """One call of the compiled step from state s; returns (status, iterations, residual, the next State if
+    the step converged)."""
     from ..step import s5_newton
-    from ..system import step_inputs_arrays
 
-    L, Sy, _, Ae = system._arrays
-    W = system.workspace
-    SA = system.strip_workspace
-    nq, nu = system.nq, system.nu
+    nq, nu = s.q.shape[0], s.u.shape[0]
     n = nq + nu
-    t1 = s.t + dt
-    X = step_inputs_arrays(system, t1, inputs)
-    AI = system.aero_inputs(t1, inputs)
-    tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _CompiledTangent(n)
     has_prev = s.x_prev is not None
     x_prev = s.x_prev if has_prev else np.zeros(n)
     out_x = np.empty(n)
     q1, qd1, a1 = np.empty(nq), np.empty(nq), np.empty(nq)
     u1, au1 = np.empty(nu), np.empty(nu)
     z1, P1 = np.empty(4), np.empty(3)
+    t1 = s.t + dt
     status, it, res = s5_newton.step(
         L, Sy, X, W, Ae, AI, SA, t1, dt, np.array(params.coefficients), params.max_iterations, params.tolerance,
         params.tangent_refresh_iterations, float(params.tangent_max_age),
@@ -224,18 +219,34 @@ def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams,
         np.ascontiguousarray(s.a, float), np.ascontiguousarray(s.u, float), np.ascontiguousarray(s.u_dot, float),
         np.ascontiguousarray(s.a_u, float), np.asarray(s.pose.zeta, float), np.asarray(s.pose.P_B, float),
         np.ascontiguousarray(x_prev, float), has_prev, tan.Sinv, tan.state,
-        out_x, q1, qd1, a1, u1, au1, z1, P1, 0.0, np.empty((0, 24)))
+        out_x, q1, qd1, a1, u1, au1, z1, P1, float(drift_tol), motion)
     if status != s5_newton.CONVERGED:
-        raise ConvergenceError(s.index + 1, t1, res, it)
-    pose1 = Pose(zeta=z1, P_B=P1) if system.n_body else s.pose
+        return status, it, res, None
+    pose1 = Pose(zeta=z1, P_B=P1) if Sy.n_body else s.pose
     new = State(t=t1, q=q1, qd=qd1, qdd=out_x[:nq].copy(), a=a1, u=u1, u_dot=out_x[nq:].copy(), a_u=au1,
                 pose=pose1, index=s.index + 1, tangent=tan if tan.state[0] > 0 else None,
                 x_prev=np.concatenate([s.qdd, s.u_dot]))
+    return status, it, res, new
+
+
+def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams, inputs):
+    from ..system import step_inputs_arrays
+
+    L, Sy, _, Ae = system._arrays
+    W = system.workspace
+    SA = system.strip_workspace
+    t1 = s.t + dt
+    X = step_inputs_arrays(system, t1, inputs)
+    AI = system.aero_inputs(t1, inputs)
+    tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _CompiledTangent(system.nq + system.nu)
+    status, it, res, new = _kernel_step(L, Sy, X, W, Ae, AI, SA, s, dt, params, tan, 0.0, np.empty((0, 24)))
+    if new is None:
+        raise ConvergenceError(s.index + 1, t1, res, it)
     # the workspace is the next step's: the evaluation keeps a copy of the accepted state's arrays (the
     # scratch arrays are shared: they hold nothing between calls)
     Wc = W._replace(**{k: getattr(W, k).copy() for k in _STATE_FIELDS})
     SAc = type(SA)(*(a.copy() for a in SA))
-    ev = system.evaluation_of(Wc, SAc, True, u1, np.ascontiguousarray(pose1.C_GB.T), t1, AI)
+    ev = system.evaluation_of(Wc, SAc, True, new.u, np.ascontiguousarray(new.pose.C_GB.T), t1, AI)
     return new, StepInfo(iterations=int(it), residual=float(res), evaluation=ev)
 
 
@@ -248,16 +259,13 @@ def _compiled_partition(system) -> bool:
     return coupling_of(system) is not None and not system.structure.n_body
 
 
-_PARTITION_STRIPS: dict = {}
-
-
 def _step_partitioned(system, s: State, dt: float, params: AlphaParams, inputs):
     """One step of a partitioned system in compiled code (step.s5_newton.step): the sub-iterations run on the
     aero side's loads linearized about a strip motion, given before the step (predicted at the last COMMIT)
     or asked for at the motion where the kernel hands back (none yet, or an iterate that drifted beyond the
     coupling's guard); the accepted motion goes out with the COMMIT (solvers.trajectory)."""
     from ..aero import partitioned as pt
-    from ..step import s3_aero, s5_newton
+    from ..step import s5_newton
     from ..system import step_inputs_arrays
 
     coupling = pt.coupling_of(system)
@@ -265,26 +273,16 @@ def _step_partitioned(system, s: State, dt: float, params: AlphaParams, inputs):
     L, Sy, _, _ = base._arrays
     W = base.workspace
     Ae = model.kernel_arrays
-    SA = _PARTITION_STRIPS.get(id(model))
-    if SA is None or SA.F.shape[0] != Ae.n_strips:
-        SA = _PARTITION_STRIPS[id(model)] = s3_aero.allocate_strips(Ae.n_strips, Ae.N)
+    SA = model.strip_workspace
     inputs = inputs or {}
     ex = inputs.get("coupling")
     step_no = ex.step if ex is not None else s.index + 1
     defl, wind = inputs.get("deflections"), inputs.get("wind")
-    nq, nu = system.nq, system.nu
-    n = nq + nu
     t1 = s.t + dt
     X = step_inputs_arrays(base, t1, inputs)
     AI0 = model.kernel_inputs(t1, defl, wind)
     C_BG = np.ascontiguousarray(s.pose.C_GB.T)
-    tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _CompiledTangent(n)
-    has_prev = s.x_prev is not None
-    x_prev = s.x_prev if has_prev else np.zeros(n)
-    out_x = np.empty(n)
-    q1, qd1, a1 = np.empty(nq), np.empty(nq), np.empty(nq)
-    u1, au1 = np.empty(nu), np.empty(nu)
-    z1, P1 = np.empty(4), np.empty(3)
+    tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _CompiledTangent(system.nq + system.nu)
     motion = np.empty((Ae.n_strips, 24))
     lin = coupling.for_step(step_no, t1, defl, wind)
 
@@ -297,25 +295,16 @@ def _step_partitioned(system, s: State, dt: float, params: AlphaParams, inputs):
         else:
             AI = AI0._replace(lin_active=True, lin_L0=np.ascontiguousarray(np.concatenate([lin.force, lin.moment], 1)),
                               lin_J=np.ascontiguousarray(lin.jacobian, float), lin_m0=np.ascontiguousarray(lin.point))
-        status, it, res = s5_newton.step(
-            L, Sy, X, W, Ae, AI, SA, t1, dt, np.array(params.coefficients), params.max_iterations,
-            params.tolerance, params.tangent_refresh_iterations, float(params.tangent_max_age),
-            np.ascontiguousarray(s.q, float), np.ascontiguousarray(s.qd, float), np.ascontiguousarray(s.qdd, float),
-            np.ascontiguousarray(s.a, float), np.ascontiguousarray(s.u, float), np.ascontiguousarray(s.u_dot, float),
-            np.ascontiguousarray(s.a_u, float), np.asarray(s.pose.zeta, float), np.asarray(s.pose.P_B, float),
-            np.ascontiguousarray(x_prev, float), has_prev, tan.Sinv, tan.state,
-            out_x, q1, qd1, a1, u1, au1, z1, P1, float(coupling.drift_tolerance), motion)
+        status, it, res, new = _kernel_step(L, Sy, X, W, Ae, AI, SA, s, dt, params, tan,
+                                            coupling.drift_tolerance, motion)
         if status in (s5_newton.NEED_LINEARIZATION, s5_newton.DRIFTED):
             lin = coupling.linearize(request(motion))
             continue
         break
-    if status != s5_newton.CONVERGED:
+    if new is None:
         raise ConvergenceError(s.index + 1, t1, res, it)
     coupling.accepted(request(motion))
-    new = State(t=t1, q=q1, qd=qd1, qdd=out_x[:nq].copy(), a=a1, u=u1, u_dot=out_x[nq:].copy(), a_u=au1,
-                pose=s.pose, index=s.index + 1, tangent=tan if tan.state[0] > 0 else None,
-                x_prev=np.concatenate([s.qdd, s.u_dot]))
     Wc = W._replace(**{k: getattr(W, k).copy() for k in _STATE_FIELDS})
-    ev = base.evaluation_of(Wc, base.strip_workspace, True, u1, C_BG, t1)
+    ev = base.evaluation_of(Wc, base.strip_workspace, True, new.u, C_BG, t1)
     ev = pt._copy(ev, pt.CoupledEvaluation, system=system, exchange=ex, deflections=defl, wind=wind)
     return new, StepInfo(iterations=int(it), residual=float(res), evaluation=ev)
