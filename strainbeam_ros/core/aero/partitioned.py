@@ -23,7 +23,7 @@ trial of step n+2 commits step n+1 as well, so a lost COMMIT costs nothing but t
 That costs a round trip per sub-iterate (scheme "exact").  The default scheme ("predicted")
 needs one answer per step: the aero side answers with the loads AND their derivatives with
 respect to the strip motion (d(force, moment)/d(motion) per strip, the exact inflow solve of
-the step included, by forward differences over one batched evaluation), and the solver runs its
+the step included, by forward differences, one compiled call over the strips), and the solver runs its
 sub-iterations on those loads linearized about that motion (its kinematics stay nonlinear).
 The COMMIT carries the accepted motion: the aero side advances lambda exactly there, reports
 how far the linearized loads were from the exact ones at it (`linearization_error`, relative),
@@ -183,7 +183,6 @@ class InflowServer:
         self.linearization_error = math.nan  # of the last committed step, relative
         self._lin = None  # (step, point, loads, jacobian) of the last linearization answered
         self._history: list = []  # (step, t, packed motion) of the last accepted motions
-        self._batch = None
 
     def __call__(self, req: LoadRequest) -> StripLoads | None:
         m = self.model
@@ -252,38 +251,25 @@ class InflowServer:
 
     def _linearize(self, req) -> StripLoads:
         """Loads at req.motion (a trial of req.step from the committed state) and their derivatives with
-        respect to the motion, the inflow's exact response included: one batched evaluation of
-        1 + 24 copies of the strips, each column perturbed in one copy (forward differences)."""
+        respect to the motion, the inflow's exact response included: each strip advanced over the step at
+        its motion and at 24 perturbed copies of it (forward differences), in one compiled call."""
+        from ..step import s3_aero as k3
+
         m = self.model
-        n, K = m.n_strips, 1 + MOTION_WIDTH
-        batch = self._batch_model(K)
-        p0 = pack_motion(req.motion)
-        h = FD_STEP * np.maximum(np.abs(p0), 1.0)  # (n, 24)
-        stack = np.repeat(p0[None], K, axis=0)
-        cols = np.arange(MOTION_WIDTH)
-        stack[1 + cols, :, cols] += h.T
+        n, N = m.n_strips, m.N
+        p0 = np.ascontiguousarray(pack_motion(req.motion), float)
         b = self.committed
-        base = InflowState(b.step, b.t, np.tile(b.lam, K), np.tile(b.lam_dot, K), np.tile(b.a, K))
-        st, ev = inflow_trial(batch, base, replace(req, motion=unpack_motion(stack.reshape(K * n, -1))),
-                              self.params)
-        L = np.concatenate([ev.strip_forces, ev.strip_moments], axis=1).reshape(K, n, LOAD_WIDTH)
-        J = ((L[1:] - L[0]) / h.T[:, :, None]).transpose(1, 2, 0)  # (n, 6, 24)
-        ns = m.n_states
-        self.trial = InflowState(req.step, req.t, st.lam[:ns], st.lam_dot[:ns], st.a[:ns])
-        self._lin = (req.step, p0, L[0], J)
-        return StripLoads(L[0, :, :3], L[0, :, 3:], J, p0, req.step, req.t, self.linearization_error)
-
-    def _batch_model(self, K: int):
-        """The strip model with its strips repeated K times (the lifting members listed K times)."""
-        if self._batch is None:
-            from .strips import AeroModel
-
-            m = self.model
-            batch = AeroModel(m.asm, replace(m.settings, members=tuple(m.settings.members) * K))
-            if batch.n_strips != K * m.n_strips:
-                raise CouplingError("cannot batch the strip model for its derivatives")
-            self._batch = batch
-        return self._batch
+        am, af, g, _ = self.params.coefficients
+        L0 = np.empty((n, LOAD_WIDTH))
+        J = np.empty((n, LOAD_WIDTH, MOTION_WIDTH))
+        lam, lam_dot, a = np.empty((n, N)), np.empty((n, N)), np.empty((n, N))
+        k3.inflow_linearization(m.kernel_arrays, m.kernel_inputs(req.t, req.deflections, req.wind), p0,
+                                b.lam.reshape(n, N), b.lam_dot.reshape(n, N), b.a.reshape(n, N),
+                                np.array([req.dt, g, af, am]), float(req.t), np.ascontiguousarray(req.C_BG, float),
+                                FD_STEP, L0, J, lam, lam_dot, a)
+        self.trial = InflowState(req.step, req.t, lam.reshape(-1), lam_dot.reshape(-1), a.reshape(-1))
+        self._lin = (req.step, p0, L0, J)
+        return StripLoads(L0[:, :3], L0[:, 3:], J, p0, req.step, req.t, self.linearization_error)
 
     @property
     def latest(self) -> InflowState | None:

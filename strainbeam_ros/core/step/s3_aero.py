@@ -293,6 +293,108 @@ def sensitivities(Ae, AI, S, lam, t, C_BG, D):
 
 
 @njit(cache=True)
+def _solve_small(S, r, x):
+    """x = S^-1 r for one strip's N x N inflow block (Gaussian elimination, partial pivoting; N <= 10).
+    S and r are overwritten."""
+    N = r.shape[0]
+    for k in range(N):
+        piv = k
+        for i in range(k + 1, N):
+            if abs(S[i, k]) > abs(S[piv, k]):
+                piv = i
+        if piv != k:
+            for c in range(N):
+                S[k, c], S[piv, c] = S[piv, c], S[k, c]
+            r[k], r[piv] = r[piv], r[k]
+        for i in range(k + 1, N):
+            f = S[i, k] / S[k, k]
+            for c in range(k, N):
+                S[i, c] -= f * S[k, c]
+            r[i] -= f * r[k]
+    for k in range(N - 1, -1, -1):
+        s = r[k]
+        for c in range(k + 1, N):
+            s -= S[k, c] * x[c]
+        x[k] = s / S[k, k]
+
+
+@njit(cache=True)
+def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, L, lam, lamd, a, Sw, rw, rl, info,
+                        F, M, a1, a2, mw):
+    """Strip j advanced over one step at packed motion m (24,) from its committed inflow (lam_b, lamd_b, a_b):
+    Eq. 14 solved for lambda_dot with the generalized-alpha recursion for first-order unknowns
+    (lambda = lambda_pred + g' lambda_dot), then Eq. 13-16 at the new lambda.  Update L (6,) (force,
+    moment per length in B) and lam, lamd, a (N,) given the motion.  mw (8, 3): work rows for the unpacked
+    motion."""
+    N = Ae.N
+    h, g, af, am = coeffs[0], coeffs[1], coeffs[2], coeffs[3]
+    gp = h * g * (1.0 - af) / (1.0 - am)
+    R, p, v, acc, om, omd = mw[0:3], mw[3], mw[4], mw[5], mw[6], mw[7]
+    for r in range(3):
+        for c in range(3):
+            R[r, c] = m[_MR + 3 * r + c]
+    for i in range(3):
+        p[i] = m[_MP + i]
+        v[i] = m[_MV + i]
+        acc[i] = m[_MA + i]
+        om[i] = m[_MW + i]
+        omd[i] = m[_MWD + i]
+    for n in range(N):
+        lam[n] = lam_b[n] + h * (1.0 - g) * a_b[n] + h * g * (af * lamd_b[n] - am * a_b[n]) / (1.0 - am)
+    _strip(Ae, AI, j, R, p, v, om, acc, omd, lam, t, fr, up, F, M, rl, info, a1, a2)
+    yb = gp * info[0] / Ae.b
+    for n in range(N):
+        for c in range(N):
+            Sw[n, c] = Ae.A[n, c]
+        Sw[n, n] += yb
+        rw[n] = -rl[n]
+    _solve_small(Sw, rw, lamd)
+    for n in range(N):
+        lam[n] += gp * lamd[n]
+        a[n] = ((1.0 - af) * lamd[n] + af * lamd_b[n] - am * a_b[n]) / (1.0 - am)
+    _strip(Ae, AI, j, R, p, v, om, acc, omd, lam, t, fr, up, F, M, rl, info, a1, a2)
+    for i in range(3):
+        L[i] = F[i]
+        L[3 + i] = M[i]
+
+
+@njit(cache=True)
+def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, fd_step, L0, J, lam, lamd, a):
+    """The aero side of the partitioned coupling: update L0 (ns, 6), the loads of a trial step at strip motion
+    m0 (ns, 24) from the committed inflow (lam_b, lamd_b, a_b) (ns, N), J (ns, 6, 24) their derivatives with
+    respect to the motion with the inflow's exact response included (forward differences, step
+    fd_step max(|m|, 1) per component), and lam, lamd, a (ns, N) of that trial.  coeffs = (h, g, af, am)."""
+    fr, up = _air(Ae, AI, C_BG)
+    N = Ae.N
+    Sw = np.empty((N, N))
+    rw = np.empty(N)
+    rl = np.empty(N)
+    info = np.empty(5)
+    F = np.empty(3)
+    M = np.empty(3)
+    a1 = np.empty(3)
+    a2 = np.empty(3)
+    Lp = np.empty(6)
+    lp = np.empty(N)
+    ldp = np.empty(N)
+    ap = np.empty(N)
+    mp = np.empty(24)
+    mw = np.empty((8, 3))
+    for j in range(Ae.n_strips):
+        _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, L0[j], lam[j], lamd[j],
+                            a[j], Sw, rw, rl, info, F, M, a1, a2, mw)
+        for c in range(24):
+            for k in range(24):
+                mp[k] = m0[j, k]
+            hc = fd_step * max(abs(m0[j, c]), 1.0)
+            mp[c] += hc
+            _inflow_trial_strip(Ae, AI, j, mp, lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, Lp, lp, ldp, ap,
+                                Sw, rw, rl, info, F, M, a1, a2, mw)
+            for r in range(6):
+                J[j, r, c] = (Lp[r] - L0[j, r]) / hc
+
+
+@njit(cache=True)
 def lump(strip_node, strip_length, f, out):
     """Accumulate per-length strip loads f (ns,3) into nodal loads out (Nn,3): (1/4, 1/2, 1/4) ds."""
     for j in range(strip_node.shape[0]):
