@@ -155,13 +155,22 @@ def _add_launch(sub):
 
 
 def _speeds(text: str):
+    from .config import LIMIT_ENV, ConfigError, resource_limit
+
     parts = text.split(":")
     try:
         a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
     except (ValueError, IndexError):
         raise argparse.ArgumentTypeError(f"expected START:STOP:N, got {text!r}") from None
-    if len(parts) != 3 or not (0 < a < b) or n < 2:
-        raise argparse.ArgumentTypeError(f"expected 0 < START < STOP and N >= 2, got {text!r}")
+    if len(parts) != 3 or not (np.isfinite(a) and np.isfinite(b)) or not (0 < a < b) or n < 2:
+        raise argparse.ArgumentTypeError(f"expected finite 0 < START < STOP and N >= 2, got {text!r}")
+    try:
+        limit = int(resource_limit("speeds"))
+    except ConfigError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    if n > limit:  # each speed is an eigenvalue problem of the whole linearized system
+        raise argparse.ArgumentTypeError(f"N = {n} speeds exceed the limit of {limit} "
+                                         f"({LIMIT_ENV['speeds']}=N raises it)")
     return np.linspace(a, b, n)
 
 
@@ -182,9 +191,17 @@ def _system(case, args):
     """(system, modes, selected indices) for --modes / --about and the case's modal settings."""
     from .core.solvers import build_system
 
+    from .core.solvers import SolverError
+
     if args.modes == 0:
         return build_system(case, settings=replace(case.modal, count=None, indices=()))
-    return build_system(case, modes=args.modes, about=args.about)
+    try:
+        return build_system(case, modes=args.modes, about=args.about)
+    except SolverError as e:
+        # more modes asked than the case has of its kinds: the option is wrong, the solver is not
+        if args.modes is not None and str(e).startswith("the case has only"):
+            raise UsageError(f"--modes {args.modes}: {e}") from None
+        raise
 
 
 def _solver_info(system, modes, idx) -> dict:
@@ -310,22 +327,92 @@ def cmd_static(args) -> int:
     return EXIT_OK
 
 
-def _clear_old_bag(bag_dir: Path) -> None:
-    """Results in --out are replaced on a re-run; so is the bag, but only a folder that holds a bag."""
-    if bag_dir.is_dir():
-        names = {p.name for p in bag_dir.iterdir()}
-        if names and all(n == "metadata.yaml" or n.endswith(".mcap") for n in names):
-            import shutil
+# simulate --out: what a bag chunk may span, so that a write error (disk full, `ulimit -f`) or a SIGKILL
+# loses less than this much sim time of the bag: every chunk before the failing one is complete
+OUT_CHUNK_DURATION_NS = 100_000_000
+OUT_CHUNK_BYTES = 256 << 10
 
-            shutil.rmtree(bag_dir)
+
+def _check_run_size(case, path, duration: float, dt: float) -> None:
+    """Refuse a run beyond the step limit, or whose histories would not fit in memory, before it starts."""
+    from .config import LIMIT_ENV, ConfigError, check_memory, resource_limit
+
+    steps = duration / dt
+    try:
+        limit = int(resource_limit("steps"))
+        if not steps <= limit:
+            raise UsageError(f"--duration {duration:g} s / --dt {dt:g} s = {steps:.4g} time steps exceed the "
+                             f"limit of {limit} ({LIMIT_ENV['steps']}=N raises it)")
+        outputs = steps / case.transient.output_every + 1
+        elements = sum(m.elements for m in case.structure.members)
+        nodes = elements + len(case.structure.members)
+        # nodes and strains per output, the tip and body vectors, and numpy's per-array overhead
+        per_output = 8 * (3 * nodes + 4 * elements + 20) + 1000
+        check_memory(outputs * per_output, f"{int(round(steps))} steps of history", str(path), "--duration")
+    except ConfigError as e:
+        raise UsageError(str(e)) from None
 
 
 class _NoBag(Exception):
     """Stands for io.bag.BagWriteError in a run that writes no bag (never raised)."""
 
 
+def _stop_as_convergence(reason: str, cause: BaseException | None = None):
+    """Why a recorded run stops before its end (SIGINT, a bag that cannot be written), as the one exception
+    solvers.simulate answers with its partial result: the steps computed so far are kept."""
+    from .core.integrators import ConvergenceError
+
+    class Stopped(ConvergenceError):
+        def __init__(self):
+            RuntimeError.__init__(self, reason)
+            self.cause = cause
+
+    return Stopped()
+
+
+class _OutFolder:
+    """The --out folder of one run: the earlier run's files go before the new bag starts, the summary marks
+    the state (running, then complete | interrupted | error) and is written last (docs/recording.md)."""
+
+    STALE = ("summary.json", "timeseries.csv", "result.npz")
+
+    def __init__(self, out: Path):
+        self.out = out
+        self.bag_dir = out / "bag"
+        if out.exists() and not out.is_dir():
+            raise OutputError(f"--out {out}: exists and is not a folder")
+        if self.bag_dir.exists():
+            names = {p.name for p in self.bag_dir.iterdir()} if self.bag_dir.is_dir() else None
+            if names is None or not all(n == "metadata.yaml" or n.endswith(".mcap") for n in names):
+                raise OutputError(f"--out {out}: {self.bag_dir} exists and is not a bag; not replacing it")
+
+    def start(self, first_summary: dict) -> None:
+        """Remove the earlier run (summary first, so no summary ever describes a bag it did not write; the
+        bag folder by one rename), then mark this run as running."""
+        import shutil
+
+        from .io.results import write_summary_dict
+
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+            for name in self.STALE:
+                try:
+                    (self.out / name).unlink()
+                except FileNotFoundError:
+                    pass
+            if self.bag_dir.exists():
+                stale = self.out / f".bag.replaced-{os.getpid()}"
+                os.replace(self.bag_dir, stale)
+                shutil.rmtree(stale, ignore_errors=True)
+            write_summary_dict(self.out, first_summary)
+        except OSError as e:
+            raise OutputError(f"cannot write to --out {self.out}: {e.strerror or e}") from None
+
+
 def cmd_simulate(args) -> int:
-    from .core.solvers import simulate
+    import signal
+
+    from .core.solvers import TransientResult, simulate
     from .io.results import result_arrays, write_results
 
     if args.out is not None:
@@ -338,6 +425,8 @@ def cmd_simulate(args) -> int:
     dt = case.transient.dt if args.dt is None else args.dt
     if dt > duration:
         raise UsageError(f"--dt {dt:g} s is longer than the duration {duration:g} s")
+    _check_run_size(case, path, duration, dt)
+    folder = _OutFolder(Path(args.out)) if args.out is not None else None
     system, modes, idx = _system(case, args)
     info = _solver_info(system, modes, idx)
     free = system.n_body > 0
@@ -348,41 +437,84 @@ def cmd_simulate(args) -> int:
         from .core.integrators import generalized_alpha as ga
 
         system, server = partitioned.in_process(system, ga.AlphaParams.of(case.transient))
+    meta = {**info, "dt": dt, "duration": duration, "case_file": str(path),
+            "overrides": list(args.overrides), "about": args.about or case.modal.about}
     bar = _Progress(not args.json, case.name)
     sink = None
+    stop = {"signal": None, "bag_error": None}
+    old_handler = None
+    if folder is not None:
+        # a SIGINT ends the run after the step in progress; its steps are kept and written
+        def on_sigint(signum, frame):
+            if stop["signal"] is not None:  # a second Ctrl-C: stop now
+                raise KeyboardInterrupt
+            stop["signal"] = signum
+
+        old_handler = signal.signal(signal.SIGINT, on_sigint)
     try:
-        if args.out is not None:
+        if folder is not None:
             from .ros.offline import BagSink
 
-            bag_dir = Path(args.out) / "bag"
-            _clear_old_bag(bag_dir)
+            folder.start({"case": case.name, "status": "running", "steps": 0, **meta})
             try:
-                sink = BagSink(case, system, aero_model, server, bag_dir, case_ref=str(path),
-                               overrides=args.overrides)
+                sink = BagSink(case, system, aero_model, server, folder.bag_dir, case_ref=str(path),
+                               overrides=args.overrides, chunk_size=OUT_CHUNK_BYTES,
+                               max_chunk_duration_ns=OUT_CHUNK_DURATION_NS)
             except BagWriteError as e:
                 raise OutputError(str(e)) from None
+
+            def on_step(state, step_info):
+                # simulate has kept this state already: the bag gets it too, then the run may stop
+                try:
+                    sink.on_step(state, step_info)
+                except BagWriteError as e:
+                    stop["bag_error"] = str(e)
+                    raise _stop_as_convergence(f"recording stopped the run at t = {state.t:.6g} s: {e}") from None
+                if stop["signal"] is not None and step_info is not None:  # (the initial state: outside
+                    raise _stop_as_convergence(f"interrupted at t = {state.t:.6g} s")  # simulate's loop)
+        else:
+            on_step = None
         try:
-            res = simulate(case, system, duration, dt, progress=bar, on_step=None if sink is None else sink.on_step)
-        except BagWriteError as e:
+            res = simulate(case, system, duration, dt, progress=bar, on_step=on_step)
+        except BagWriteError as e:  # pragma: no cover - on_step turns it into the partial result
             raise OutputError(f"recording stopped the run: {e}") from None
+        except RuntimeError as e:
+            if not hasattr(e, "cause"):
+                raise
+            # stopped at the very first state, before simulate's loop
+            res = TransientResult(error=str(e))
     finally:
         bar.close()
         if sink is not None:
-            sink.bag.close()
+            try:
+                sink.bag.close()
+            except BagWriteError as e:
+                stop["bag_error"] = stop["bag_error"] or str(e)
+        if old_handler is not None:
+            signal.signal(signal.SIGINT, old_handler)
 
-    meta = {**info, "dt": dt, "duration": duration, "case_file": str(path),
-            "overrides": list(args.overrides), "about": args.about or case.modal.about}
+    interrupted = stop["signal"] is not None and stop["bag_error"] is None and res.error is not None
+    status = "interrupted" if interrupted else ("error" if res.error else "complete")
+    meta["status"] = status
     write_error = None
     if args.out is not None:
         try:
             write_results(args.out, res, case, meta)
         except OSError as e:
             write_error = f"cannot write results to {args.out}: {e.strerror or e}"
+            try:  # the summary alone says what happened (it is small: it fits where the arrays did not)
+                from .io.results import summary, write_summary_dict
+
+                write_summary_dict(args.out, summary(res, case, {**meta, "status": "error",
+                                                                 "write_error": write_error}))
+            except OSError:
+                pass
 
     arr = result_arrays(res)
     if args.json:
         out = {
             "case": case.name,
+            "status": status,
             "t": arr["t"],
             "tip_displacement": arr["tip_displacement"],
             "tip_velocity": arr["tip_velocity"],
@@ -408,14 +540,20 @@ def cmd_simulate(args) -> int:
         print(f"wall time:  {res.wall_time_s:.3f} s (real-time factor {rtf:.3g}: simulated s per wall s)")
         print(f"max |tip displacement| [m]: x {mx[0]:.6g}  y {mx[1]:.6g}  z {mx[2]:.6g}")
         if args.out is not None and write_error is None:
-            print(f"results:    {args.out}")
+            print(f"results:    {args.out} ({status})")
     sys.stdout.flush()
     if res.error:
         msg = f"simulate {case.name}: {res.error}"
         if args.out is not None:
             msg += (f"; partial results written to {args.out}" if write_error is None
                     else f"; and {write_error}")
+        if interrupted:
+            raise KeyboardInterrupt(msg)
+        if stop["bag_error"] is not None:
+            raise OutputError(msg)
         raise SimulationFailed(msg)
+    if stop["bag_error"] is not None:  # the run ended, but the bag could not be finalized
+        raise OutputError(f"simulate {case.name}: {stop['bag_error']}")
     if write_error is not None:
         raise OutputError(write_error)
     return EXIT_OK
@@ -436,27 +574,29 @@ def cmd_flutter(args) -> int:
         return _system(c, argparse.Namespace(modes=args.modes, about=args.about))
 
     res = flutter.sweep(case, speeds, about=about, build=build)
-    sweep = []
-    for r in res.sweep:
-        s = r.eigenvalues
-        s = s[(np.abs(s) < 2e3) & (s.imag >= 0)]
-        s = s[np.argsort(-s.real)][:12]
-        sweep.append({"speed_m_s": r.speed, "tip_displacement": r.tip_displacement,
-                      "roots": [{"real": float(z.real), "imag": float(z.imag),
-                                 "frequency_hz": float(abs(z.imag) / (2 * np.pi)),
-                                 "damping_ratio": float(-z.real / abs(z)) if abs(z) > 0 else 0.0} for z in s]})
-    out = {"case": case.name, "about": about, "flutter_speed_m_s": res.flutter_speed,
-           "flutter_frequency_hz": res.flutter_frequency_hz, "divergence_speed_m_s": res.divergence_speed,
-           "sweep": sweep}
+    out = {"case": case.name, "about": about, **flutter.report(res)}
     if args.json:
         _print_json(out)
         return EXIT_OK
     print(f"case:      {case.name} (linearized about the {about} shape, "
           f"{len(speeds)} speeds {speeds[0]:g} to {speeds[-1]:g} m/s)")
-    fs = "none in the sweep" if res.flutter_speed is None else f"{res.flutter_speed:.4g} m/s at {res.flutter_frequency_hz:.4g} Hz"
-    dv = "none in the sweep" if res.divergence_speed is None else f"{res.divergence_speed:.4g} m/s"
+    if res.unstable_at_start:
+        print(f"unstable at the first speed ({speeds[0]:g} m/s): "
+              + ", ".join(f"{lab or 'root'} ({abs(z.imag) / (2 * np.pi):.4g} Hz, Re s {z.real:.3g} 1/s)"
+                          for z, lab in res.unstable_at_start))
+    fs = "none in the sweep" if res.flutter_speed is None else \
+        f"{res.flutter_speed:.4g} m/s at {res.flutter_frequency_hz:.4g} Hz ({res.flutter_mode})"
+    dv = "none in the sweep" if res.divergence_speed is None else f"{res.divergence_speed:.4g} m/s ({res.divergence_mode})"
     print(f"flutter:   {fs}")
     print(f"divergence: {dv}")
+    for c in res.crossings:
+        what = "unstable" if c.destabilizing else "stable again"
+        freq = f" at {c.frequency_hz:.4g} Hz" if c.kind == "flutter" else ""
+        print(f"  crossing: {c.kind:10s} {c.speed:8.4g} m/s{freq}, {c.mode} ({what} above)")
+    n_above = sum(int(np.count_nonzero(np.abs(r.eigenvalues[r.eigenvalues.imag >= 0]) >= 2 * np.pi * flutter.REPORT_BAND_HZ))
+                  for r in res.sweep)
+    print(f"roots above {flutter.REPORT_BAND_HZ:g} Hz: {n_above} over the sweep, searched like the rest "
+          f"(listed in --json)")
     return EXIT_OK
 
 
@@ -510,8 +650,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (np.linalg.LinAlgError, ArithmeticError) as e:
         return _error(f"{getattr(args, 'context', args.command)}: solver failed: {type(e).__name__}: {e}",
                       EXIT_SOLVER)
-    except KeyboardInterrupt:
-        return _error("interrupted", EXIT_INTERRUPTED)
+    except KeyboardInterrupt as e:
+        return _error(str(e) or "interrupted", EXIT_INTERRUPTED)
     except BrokenPipeError:
         return EXIT_OK
     except Exception as e:  # never a traceback

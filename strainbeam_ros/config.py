@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import stat
 import sys
 from pathlib import Path
 from typing import Any, Iterable
@@ -61,6 +62,97 @@ class ConfigError(Exception):
         if self.key:
             return f"{self.file}: {self.key}: {self.message}"
         return f"{self.file}: {self.message}"
+
+
+# --------------------------------------------------------------------------------------
+# Resource limits (docs/case_schema.md, "Limits").  An input beyond one is refused in one line that
+# names the limit and the environment variable raising it, before anything large is allocated or a
+# long loop starts.  Environment variables, not case keys: they are the machine's business, not the case's.
+# --------------------------------------------------------------------------------------
+
+LIMIT_DEFAULTS: dict[str, float] = {
+    "case_bytes": 1 << 20,       # a case file is a few kB; /dev/zero or a log file is not a case
+    "elements": 2000,            # all members together: 8000 strain DOF, ~12 GB of dense matrices
+    "steps": 1_000_000,          # simulate: duration / dt
+    "speeds": 1000,              # flutter --speeds N
+    "memory_fraction": 0.5,      # of the machine's memory (cgroup limit if lower) an estimate may reach
+}
+LIMIT_ENV = {"case_bytes": "STRAINBEAM_MAX_CASE_BYTES", "elements": "STRAINBEAM_MAX_ELEMENTS",
+             "steps": "STRAINBEAM_MAX_STEPS", "speeds": "STRAINBEAM_MAX_SPEEDS",
+             "memory_fraction": "STRAINBEAM_MEMORY_FRACTION"}
+# peak of `modes`/`static`/`simulate` measured at 1000 and 2000 strain DOF: about 20 dense n x n float64
+# arrays (mass, stiffness, tangents, the eigensolver's work arrays); 24 leaves a margin
+DENSE_MATRICES = 24
+
+
+def resource_limit(name: str) -> float:
+    """The limit `name` (LIMIT_DEFAULTS), or its environment variable's value.  Raises ConfigError."""
+    env, default = LIMIT_ENV[name], LIMIT_DEFAULTS[name]
+    text = os.environ.get(env, "").strip()
+    if not text:
+        return default
+    fraction = name == "memory_fraction"
+    try:
+        v = float(text) if fraction else int(text)
+    except ValueError:
+        v = None
+    if v is None or not math.isfinite(v) or v <= 0 or (fraction and v > 1):
+        want = "a number in (0, 1]" if fraction else "a positive integer"
+        raise ConfigError(env, "", f"expected {want}, got {_short(text)}")
+    return v
+
+
+def machine_memory() -> int:
+    """Bytes of memory this process may use: physical memory, or the cgroup's limit if lower."""
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    try:
+        text = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if text.isdigit():
+            total = min(total, int(text))
+    except OSError:
+        pass
+    return int(total)
+
+
+def _gb(n: float) -> str:
+    return f"{n / 1e9:.3g} GB"
+
+
+def check_memory(need_bytes: float, what: str, file: str, key: str) -> None:
+    """Refuse (ConfigError at `key`) an estimated `need_bytes` beyond memory_fraction of the machine."""
+    frac = resource_limit("memory_fraction")
+    total = machine_memory()
+    if need_bytes > frac * total:
+        raise ConfigError(file, key, f"{what} needs an estimated {_gb(need_bytes)} of memory, more than "
+                                     f"{frac:g} of this machine's {_gb(total)} "
+                                     f"({LIMIT_ENV['memory_fraction']} raises the fraction)")
+
+
+def case_dof(case: Case) -> int:
+    """Unknowns of the dense matrices: 4 strains per element and the rigid body's (the inflow states'
+    block is block-diagonal per strip, so they add only linearly)."""
+    elements = sum(m.elements for m in case.structure.members)
+    return 4 * elements + (10 if case.structure.boundary == "free" else 0)
+
+
+def _check_resources(case: Case, file: str) -> None:
+    elements = sum(m.elements for m in case.structure.members)
+    limit = int(resource_limit("elements"))
+    if elements > limit:
+        key = "structure.elements" if len(case.structure.members) == 1 or len(
+            {m.elements for m in case.structure.members}) == 1 else "structure.members"
+        raise ConfigError(file, key, f"{elements} elements in total exceed the limit of {limit} "
+                                     f"({LIMIT_ENV['elements']}=N raises it)")
+    n = case_dof(case)
+    check_memory(DENSE_MATRICES * 8.0 * n * n, f"the model's {n} DOF ({DENSE_MATRICES} dense {n}x{n} matrices)",
+                 file, "structure.elements")
+
+
+def check_steps(steps: int, file: str, key: str) -> None:
+    limit = int(resource_limit("steps"))
+    if steps > limit:
+        raise ConfigError(file, key, f"{steps:.4g} time steps exceed the limit of {limit} "
+                                     f"({LIMIT_ENV['steps']}=N raises it)")
 
 
 # --------------------------------------------------------------------------------------
@@ -347,7 +439,7 @@ class _V:
             raise self.err(key or "(top level)", f"expected a mapping, got {_typename(value)}")
         for k in value:
             if not isinstance(k, str) or k not in schema:
-                raise self.err(_join(key, k), "unknown key")
+                raise self.err(_join(key, _key_text(k)), "unknown key")
         for r in required:
             if value.get(r) is None:
                 raise self.err(_join(key, r), "is required")
@@ -604,6 +696,7 @@ class _V:
         dt = self.number(tr.get("dt"), "transient.dt", d.dt, positive=True)
         if dt > duration:
             raise self.err("transient.dt", f"must not exceed transient.duration ({_fmt(duration)} s), got {_fmt(dt)}")
+        check_steps(int(round(duration / dt)), self.file, "transient.dt")
         transient = TransientSettings(
             duration=duration, dt=dt,
             rho_inf=self.number(tr.get("rho_inf"), "transient.rho_inf", d.rho_inf, lo=0.0, hi=1.0),
@@ -656,11 +749,13 @@ class _V:
 
         gauges = self.gauges(top.get("sensors"), members)
 
-        return Case(
+        case = Case(
             name=name, structure=structure, point_loads=tuple(points), distributed_loads=tuple(dists),
             static=static, transient=transient, modal=modal, body=body, tip_member=tip,
             description=description, aero=aero, gauges=gauges,
         )
+        _check_resources(case, self.file)
+        return case
 
     def gauges(self, raw, members: list[Member]) -> tuple:
         raw = self.mapping(raw, "sensors", SCHEMA["sensors"])
@@ -763,6 +858,13 @@ def _typename(v) -> str:
             dict: "a mapping"}.get(type(v), type(v).__name__)
 
 
+def _key_text(k) -> str:
+    """A key as an error names it: a printable name of at most 40 characters (a typo is recognizable,
+    a line of some other file is not echoed whole)."""
+    t = k if isinstance(k, str) and k.isprintable() else repr(k)
+    return t if len(t) <= 40 else t[:37] + "..."
+
+
 def _short(v) -> str:
     s = repr(v)
     return s if len(s) <= 60 else s[:57] + "..."
@@ -776,25 +878,64 @@ def _fmt(x: float) -> str:
 # Public entry points
 # --------------------------------------------------------------------------------------
 
-def load_tree(path: str | os.PathLike, overrides: Iterable[str] = ()) -> dict:
-    """The raw YAML tree of a case file with the overrides applied (not validated)."""
+_FILE_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+               (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def _read_case_text(path: str | os.PathLike) -> str:
+    """The text of a case file, refused (one line, nothing of its content) unless it is a regular UTF-8 file
+    within the case_bytes limit: /dev/zero or a FIFO would otherwise be read until memory runs out, or block."""
     file = str(path)
+    limit = resource_limit("case_bytes")
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        # O_NONBLOCK: opening a FIFO does not wait for a writer; fstat then tells what was opened
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
         hint = ""
         if Path(path).parent == Path(".") and not Path(path).is_absolute():
             hint = f" (nor {Path(path).stem}.yaml in {', '.join(str(d) for d in case_dirs() if d.is_dir())})"
         raise ConfigError(file, "", f"no such case file{hint}") from None
-    except IsADirectoryError:
-        raise ConfigError(file, "", "is a directory, not a case file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ConfigError(file, "", f"cannot read case file: {getattr(e, 'strerror', None) or e}") from None
+    except OSError as e:
+        raise ConfigError(file, "", f"cannot read case file: {e.strerror or type(e).__name__}") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            kind = next((k for test, k in _FILE_KINDS if test(mode)), "not a regular file")
+            raise ConfigError(file, "", f"is {kind}, not a case file (case files are regular files)")
+        chunks, size = [], 0
+        while size <= limit:
+            try:
+                b = os.read(fd, min(1 << 16, limit + 1 - size))
+            except OSError as e:
+                raise ConfigError(file, "", f"cannot read case file: {e.strerror or type(e).__name__}") from None
+            if not b:
+                break
+            chunks.append(b)
+            size += len(b)
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise ConfigError(file, "", f"is larger than the case-file limit of {limit} bytes; not a case file "
+                                    f"(a larger one needs {LIMIT_ENV['case_bytes']}=BYTES)")
+    try:
+        return b"".join(chunks).decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(file, "", "is not a text (UTF-8) file, not a case file") from None
+
+
+def load_tree(path: str | os.PathLike, overrides: Iterable[str] = ()) -> dict:
+    """The raw YAML tree of a case file with the overrides applied (not validated)."""
+    file = str(path)
+    text = _read_case_text(path)
     tree = _parse_yaml(text, file)
     if tree is None:
         tree = {}
     if not isinstance(tree, dict):
         raise ConfigError(file, "", f"expected a mapping at the top level, got {_typename(tree)}")
+    if tree and not any(isinstance(k, str) and k in SCHEMA for k in tree):
+        # e.g. /etc/passwd parses as one mapping: say what it is not, and echo none of it
+        raise ConfigError(file, "", f"not a case file: none of its {len(tree)} top-level key(s) is a case key "
+                                    f"({', '.join(SCHEMA)})")
     for ov in overrides:
         apply_override(tree, ov, file)
     return tree

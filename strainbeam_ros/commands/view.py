@@ -12,6 +12,7 @@ the messages hold.
 """
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import tempfile
@@ -90,6 +91,8 @@ def run(args) -> int:
     if args.save is None and not args.web and not rv.has_display():
         raise CommandError("view: no display for the native viewer (DISPLAY/WAYLAND_DISPLAY unset): "
                            "use --save FILE.rrd or --web")
+    if args.save is not None:
+        _check_writable(Path(args.save))
     t0 = time.perf_counter()
     run_ = load(args)
     span = f"{len(run_.t)} samples, t = {run_.t[0]:g}..{run_.t[-1]:g} s"
@@ -106,6 +109,8 @@ def run(args) -> int:
             rv.save_rrd(run_, path, strain=args.strain)
         except OSError as e:
             raise CommandError(f"view: cannot write {path}: {e.strerror or e}") from None
+        except RuntimeError as e:  # rerun's file sink reports a failed create or write as RuntimeError
+            raise CommandError(f"view: cannot write {path}: {' '.join(str(e).split())}") from None
         if not path.is_file():
             raise CommandError(f"view: cannot write {path}")
         print(f"view: {args.bag}: {span} -> {path} in {time.perf_counter() - t0:.1f} s", flush=True)
@@ -115,6 +120,20 @@ def run(args) -> int:
     finally:
         if tmp is not None:
             tmp.cleanup()
+
+
+def _check_writable(path: Path) -> None:
+    """Refuse an unwritable --save target before the bag is read (seconds) and rerun fails on it."""
+    if path.is_dir():
+        raise CommandError(f"view: --save {path}: is a directory")
+    parent = path.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise CommandError(f"view: --save {path}: cannot write there: {e.strerror or type(e).__name__}") from None
 
 
 def _spawn(run_, args, span, t0) -> int:

@@ -98,6 +98,7 @@ def summary(result: TransientResult, case: Case, meta: dict | None = None) -> di
         "error": result.error,
     }
     out.update({k: v for k, v in meta.items() if k not in out})
+    out.setdefault("status", "error" if result.error else "complete")
     return out
 
 
@@ -128,12 +129,17 @@ def write_results(out_dir: str | os.PathLike, result: TransientResult, case: Cas
     free = case.structure.boundary == "free"
 
     buf = io.BytesIO()
-    np.savez(buf, **result_arrays(result))
+    np.savez_compressed(buf, **result_arrays(result))  # small: it must fit where the bag hit a size cap
     _atomic_write(out / ARRAYS, buf.getvalue())
     _atomic_write(out / TIMESERIES, timeseries_csv(result, free).encode())
-    text = json.dumps(jsonable(summary(result, case, meta)), indent=2, allow_nan=False)
-    _atomic_write(out / SUMMARY, (text + "\n").encode())
+    write_summary_dict(out, summary(result, case, meta))  # last: a summary means the other files are its run's
     return out
+
+
+def write_summary_dict(out_dir: str | os.PathLike, data: dict) -> None:
+    """summary.json from a dict (atomically); e.g. the `status: running` one a recorded run starts with."""
+    text = json.dumps(jsonable(data), indent=2, allow_nan=False)
+    _atomic_write(Path(out_dir) / SUMMARY, (text + "\n").encode())
 
 
 def jsonable(o):

@@ -152,7 +152,7 @@ def test_simulate_nonconvergence_writes_partial_and_exits_3(repo_root, tmp_path)
     line = one_error_line(r, 3)
     assert "step 1" in line and "residual" in line and str(out) in line
     s = json.loads((out / "summary.json").read_text())
-    assert s["error"] and s["steps"] == 0
+    assert s["error"] and s["steps"] == 0 and s["status"] == "error"
     assert (out / "result.npz").exists() and (out / "timeseries.csv").exists()
 
 
@@ -161,8 +161,8 @@ def test_simulate_unwritable_out(repo_root, tmp_path):
     blocker.write_text("x")
     r = run_cli(repo_root, "simulate", "cantilever_1m", "--duration", "0.002", "--out", str(blocker / "sub"))
     line = one_error_line(r, 2)
-    # the bag folder is created first, so nothing is simulated into an output that cannot be written
-    assert "cannot create bag folder" in line and "Not a directory" in line
+    # the folder is prepared before the first step, so nothing is simulated into an output that cannot be written
+    assert "cannot write to --out" in line and str(blocker / "sub") in line and "Not a directory" in line
 
 
 @pytest.mark.parametrize("args", [
@@ -177,9 +177,11 @@ def test_usage_errors_are_one_line(repo_root, args):
     one_error_line(run_cli(repo_root, *args), 2)
 
 
-def test_too_many_modes_is_a_solver_error(repo_root):
-    line = one_error_line(run_cli(repo_root, "static", "cantilever_1m", "--modes", "50", "--json"), 3)
-    assert "modes" in line
+def test_too_many_modes_is_a_usage_error(repo_root):
+    # the cantilever's 20 elements have 20 flat-bending modes (the kind its modal block names): asking for
+    # more is the user's to fix (exit 2), not a solver failure (3)
+    line = one_error_line(run_cli(repo_root, "static", "cantilever_1m", "--modes", "50", "--json"), 2)
+    assert "--modes 50" in line and "only" in line
 
 
 # ---------------------------------------------------------------- in-process
