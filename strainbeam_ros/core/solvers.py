@@ -153,6 +153,21 @@ class TransientResult:
     steps: int = 0
     wall_time_s: float = 0.0
     error: str | None = None
+    # the invariants (step.s6_run.outputs, work_step; docs/numerics.md, "What a run records")
+    angular_momentum: list = field(default_factory=list)  # about G's origin, in G
+    kinetic_energy: list = field(default_factory=list)
+    strain_energy: list = field(default_factory=list)
+    gravity_potential: list = field(default_factory=list)  # -g . int m r_cg, zero at G's origin
+    external_work: list = field(default_factory=list)  # of the case's and commanded loads since t = 0
+    damping_work: list = field(default_factory=list)  # dissipated by the structural damping since t = 0
+
+    @property
+    def energy_balance(self) -> list:
+        """E_kin + E_strain + V_grav - W_ext + W_damp: constant in the exact motion (no aerodynamics);
+        what it drifts by is the integrator's (numerical dissipation, the time discretization)."""
+        return [k + s + v - w + d for k, s, v, w, d in zip(self.kinetic_energy, self.strain_energy,
+                                                        self.gravity_potential, self.external_work,
+                                                        self.damping_work)]
 
 
 def initial(system: BeamSystem, case: Case) -> ga.State:
@@ -197,16 +212,33 @@ def outputs(system: BeamSystem, s: ga.State, tip_node: int, ev=None):
     return ev, nodes_G, vec[6:9]
 
 
-def _recorded(system, s: ga.State, tip_node: int, ev, ref=None):
-    """(nodes in G, the 18 recorded numbers of step.s6_run.outputs, energy) of an evaluated state."""
-    from .step.s6_run import outputs as kernel
+def _recorded(system, s: ga.State, tip_node: int, ev, ref=None, work=None):
+    """(nodes in G, the recorded numbers of step.s6_run.outputs (layout s6_run.N_VEC), kinetic + strain
+    energy) of an evaluated state; `work` (a work record of s6_run.work_step) fills the work entries."""
+    from .step import s6_run
     L, Sy, _, _ = system._arrays
     nodes = np.empty((system.asm.n_nodes, 3))
-    vec = np.empty(18)
+    vec = np.zeros(s6_run.N_VEC)
     ref = np.zeros(3) if ref is None else ref
-    energy = kernel(L, Sy, ev.work, np.ascontiguousarray(s.u, float), np.asarray(s.pose.zeta, float),
-                    np.asarray(s.pose.P_B, float), int(tip_node), np.asarray(ref, float), nodes, vec)
+    energy = s6_run.outputs(L, Sy, ev.work, np.ascontiguousarray(s.u, float), np.asarray(s.pose.zeta, float),
+                            np.asarray(s.pose.P_B, float), int(tip_node), np.asarray(ref, float), nodes, vec)
+    if work is not None:
+        vec[s6_run.EXTERNAL_WORK], vec[s6_run.DAMPING_WORK] = work[0], work[1]
     return nodes, vec, float(energy)
+
+
+def _work_record(system) -> np.ndarray:
+    """An empty work record for step.s6_run.work_step: (W_ext, W_damp, Q, Qd, v)."""
+    return np.zeros(2 + 3 * (system.nq + system.n_body))
+
+
+def _advance_work(system, s: ga.State, ev, h: float, ws: np.ndarray) -> None:
+    """Carry the work record `ws` over a step of length h to the evaluated state s (h = 0: start it)."""
+    from .step.s6_run import work_step
+    from .system import step_inputs_arrays
+    L, Sy, _, _ = system._arrays
+    work_step(L, Sy, step_inputs_arrays(system, s.t, None), ev.work, np.ascontiguousarray(s.qd, float),
+              np.ascontiguousarray(s.u, float), np.asarray(s.pose.zeta, float), float(h), ws)
 
 
 def _compiled_run(system) -> bool:
@@ -230,6 +262,7 @@ def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: 
     wall0 = _time.perf_counter()
     tip = system.asm.tip_node(case.tip_member)
     ref = stc.kinematics(system.asm, system.asm.eps0).p[tip]
+    from .step import s6_run as s6
 
     def keep(t, nodes, vec, energy, eps, u, iters):
         res.t.append(t)
@@ -241,30 +274,43 @@ def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: 
         res.eps.append(eps)
         res.iterations.append(iters)
         res.energy.append(energy)
+        res.momentum.append(vec[s6.MOMENTUM])
+        res.angular_momentum.append(vec[s6.ANGULAR_MOMENTUM])
+        res.kinetic_energy.append(float(vec[s6.KINETIC]))
+        res.strain_energy.append(float(vec[s6.STRAIN]))
+        res.gravity_potential.append(float(vec[s6.GRAVITY_POTENTIAL]))
+        res.external_work.append(float(vec[s6.EXTERNAL_WORK]))
+        res.damping_work.append(float(vec[s6.DAMPING_WORK]))
         if system.n_body:
-            res.body_velocity.append(vec[9:12])
-            res.body_position.append(vec[15:18])
-            res.momentum.append(vec[12:15])
+            res.body_velocity.append(vec[s6.BODY_VELOCITY])
+            res.body_position.append(vec[s6.BODY_POSITION])
 
     def record(s: ga.State, iters: int, ev=None):
         if ev is None:
             ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
-        nodes, vec, energy = _recorded(system, s, tip, ev, ref)
+        nodes, vec, energy = _recorded(system, s, tip, ev, ref, ws)
         keep(s.t, nodes, vec, energy, ev.eps.copy(), s.u, iters)
 
     s = initial(system, case)
-    record(s, 0)
+    ws = _work_record(system)
+    ev0 = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
+    _advance_work(system, s, ev0, 0.0, ws)
+    record(s, 0, ev0)
     if on_step is not None:
         on_step(s, None)
     try:
         if on_step is None and _compiled_run(system):
             _run_blocks(system, case, s, dt, n_steps, params, tip, ref, record_nodes, res, keep, progress,
-                        duration)
+                        duration, ws)
         else:
             for s, info in trajectory(system, s, dt, n_steps, params):
                 res.steps += 1
+                ev = info.evaluation
+                if ev is None:
+                    ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
+                _advance_work(system, s, ev, dt, ws)
                 if s.index % tr.output_every == 0:
-                    record(s, info.iterations, info.evaluation)
+                    record(s, info.iterations, ev)
                 if on_step is not None:
                     on_step(s, info)
                 if progress is not None:
@@ -276,10 +322,10 @@ def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: 
 
 
 def _run_blocks(system, case, s: ga.State, dt, n_steps, params, tip, ref, record_nodes, res, keep, progress,
-                duration, block: int = 2000):
+                duration, ws, block: int = 2000):
     """The steps of `simulate` in compiled blocks (a multiple of the output cadence long, so the records
     fall where the per-step loop puts them); raises ga.ConvergenceError where it stops."""
-    from .step.s6_run import run
+    from .step.s6_run import N_VEC, run
     from .system import step_inputs_arrays
 
     L, Sy, _, Ae = system._arrays
@@ -304,13 +350,13 @@ def _run_blocks(system, case, s: ga.State, dt, n_steps, params, tip, ref, record
         AI = system.aero_inputs(t0 + m * dt, None)  # turbulence samples cover the whole block
         R = m // every + 1
         out_t, out_it, out_e = np.zeros(R), np.zeros(R, np.int64), np.zeros(R)
-        out_vec, out_eps, out_u = np.zeros((R, 18)), np.zeros((R, system.asm.n_eps)), np.zeros((R, nu))
+        out_vec, out_eps, out_u = np.zeros((R, N_VEC)), np.zeros((R, system.asm.n_eps)), np.zeros((R, nu))
         out_nodes = np.zeros((R if record_nodes else 1, Nn, 3))
         steps, status, r, rec = run(
             L, Sy, X, W, Ae, AI, SA, float(t0), float(dt), int(m), int(every), np.array(params.coefficients),
             params.max_iterations, params.tolerance, params.tangent_refresh_iterations,
             float(params.tangent_max_age), rows, q, qd, qdd, a, u, u_dot, a_u, zeta, P_B, x_prev, has_prev,
-            tan.Sinv, tan.state, int(tip), np.asarray(ref, float), record_nodes, out_t, out_it, out_vec, out_e,
+            tan.Sinv, tan.state, int(tip), np.asarray(ref, float), record_nodes, ws, out_t, out_it, out_vec, out_e,
             out_eps, out_nodes, out_u)
         for i in range(rec):
             keep(float(out_t[i]), out_nodes[i] if record_nodes else None, out_vec[i], float(out_e[i]), out_eps[i],
