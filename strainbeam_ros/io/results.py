@@ -26,6 +26,10 @@ ARRAYS = "result.npz"
 
 ARRAY_FIELDS = ("t", "tip_position", "tip_displacement", "tip_velocity", "nodes", "eps", "body_velocity",
                 "body_position", "momentum", "energy", "iterations")
+# the invariants of a run (core.solvers.TransientResult; docs/numerics.md, "Outputs"): momenta in G about
+# G's origin, energies and works in J, their balance E_kin + E_strain + V_grav - W_ext + W_damp
+INVARIANT_FIELDS = ("momentum", "angular_momentum", "kinetic_energy", "strain_energy", "gravity_potential",
+                    "external_work", "damping_work", "energy_balance")
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
@@ -65,7 +69,14 @@ def result_arrays(result: TransientResult) -> dict[str, np.ndarray]:
         "momentum": _stack(result.momentum, (3,)),
         "energy": np.asarray(result.energy, float).reshape(-1),
         "iterations": np.asarray(result.iterations, int).reshape(-1),
+        "angular_momentum": _stack(result.angular_momentum, (3,)),
+        **{k: np.asarray(getattr(result, k), float).reshape(-1) for k in INVARIANT_FIELDS[2:]},
     }
+
+
+def invariants(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The invariant histories out of `result_arrays` (for `simulate --json`)."""
+    return {k: arrays[k] for k in INVARIANT_FIELDS}
 
 
 def _finite_or_none(x: float) -> float | None:
