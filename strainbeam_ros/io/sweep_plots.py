@@ -118,15 +118,21 @@ def flutter_map(rows, p1, p2, out: Path, title: str) -> Path:
     return _save(fig, out / "flutter_map.png")
 
 
+def exceedance_curve(values) -> tuple[np.ndarray, np.ndarray]:
+    """(peaks, largest first; their exceedance probabilities i / (n + 1)), the Weibull plotting position:
+    of n records, the i-th largest peak is exceeded with probability i / (n + 1).  NaNs are left out."""
+    v = np.asarray(values, float)
+    v = np.sort(v[np.isfinite(v)])[::-1]
+    return v, np.arange(1, len(v) + 1) / (len(v) + 1)
+
+
 def exceedance(rows, cols, out: Path, title: str) -> Path:
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for col in cols:
-        v = _values(rows, col)
-        v = np.sort(v[np.isfinite(v)])[::-1]
+        v, p = exceedance_curve(_values(rows, col))
         if not len(v):
             continue
-        p = np.arange(1, len(v) + 1) / (len(v) + 1)
         ax.semilogy(v, p, "o-", ms=3, label=f"{col} (n = {len(v)})")
     ax.set_xlabel("peak strain per record")
     ax.set_ylabel("probability of exceedance")

@@ -263,7 +263,7 @@ def point_hash(case_yaml: str, kind: str, options: dict) -> str:
 def load_spec(path) -> Spec:
     """Read and validate a spec and expand its points (every point's case validated).  Raises SpecError
     or config.ConfigError (one line)."""
-    from ..config import ConfigError, load_case, load_tree, resolve_case_path
+    from ..config import ConfigError, _parse_yaml, load_case, load_tree, resolve_case_path
 
     file = str(path)
     try:
@@ -272,10 +272,7 @@ def load_spec(path) -> Spec:
         raise SpecError(file, "", "no such sweep spec") from None
     except (OSError, UnicodeDecodeError) as e:
         raise SpecError(file, "", f"cannot read: {getattr(e, 'strerror', None) or e}") from None
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise SpecError(file, "", f"invalid YAML: {getattr(e, 'problem', None) or e}") from None
+    raw = _parse_yaml(text, file)  # the case files' loader: 1.0e4 is a number, duplicate keys are errors
     _mapping(raw, file, "", ("name", "description", "case", "set", "run", "parameters"), ("case", "run"))
     name = raw.get("name") or Path(path).stem
     case_ref = raw["case"]
