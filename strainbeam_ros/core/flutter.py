@@ -139,7 +139,9 @@ def roots_and_labels(system: BeamSystem, q0: np.ndarray):
     return s, labels, parts
 
 
-INFLOW_ONLY = 1e-6  # structural part of a unit eigenvector below which a root is the inflow's own lag
+# structural part |(q, q_dot)| of a unit eigenvector below which a root is the inflow's own lag: the HALE
+# wing's structural roots have 0.1-1, its 120 inflow roots 1e-6 to 1e-2 (with lambda in m/s, strains ~1e-3)
+INFLOW_ONLY = 0.05
 
 
 def _ordinal(n: int) -> str:
