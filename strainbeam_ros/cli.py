@@ -524,6 +524,8 @@ def cmd_simulate(args) -> int:
         }
         if free:
             out["body_velocity"] = arr["body_velocity"]
+        from .io.results import invariants
+        out.update(invariants(arr))  # momenta about G's origin, energies, works and their balance
         if res.error:
             out["error"] = res.error
         _print_json(out)

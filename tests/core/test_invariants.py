@@ -176,3 +176,24 @@ def test_block_and_per_step_runs_record_the_same_invariants():
               "external_work", "damping_work", "energy_balance"):
         assert blocks[k].shape[0] == 9
         np.testing.assert_allclose(blocks[k], steps[k], rtol=1e-9, atol=1e-12)
+
+
+def test_simulate_json_and_result_npz_carry_the_invariants(capsys, tmp_path):
+    import json
+
+    from strainbeam_ros import cli
+    from strainbeam_ros.io.results import INVARIANT_FIELDS, load_results, write_results
+
+    assert cli.main(["simulate", "cantilever_1m", "--duration", "0.05", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(INVARIANT_FIELDS) <= set(out)
+    assert np.shape(out["angular_momentum"]) == (51, 3) and np.shape(out["energy_balance"]) == (51,)
+    W = np.array(out["external_work"])
+    assert W.max() > 0.1 and np.abs(out["energy_balance"]).max() < 1e-4 * W.max()
+    c = case("cantilever_1m")
+    r = _run(c, 0.01, 1e-3)
+    write_results(tmp_path, r, c)
+    arrays = load_results(tmp_path)["arrays"]
+    for k in INVARIANT_FIELDS:
+        np.testing.assert_array_equal(arrays[k], result_arrays(r)[k])
+    np.testing.assert_allclose(arrays["energy_balance"], r.energy_balance, rtol=0, atol=0)
