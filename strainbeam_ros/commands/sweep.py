@@ -46,7 +46,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..cli import EXIT_OK, EXIT_SOLVER
+    from ..cli import EXIT_OK, EXIT_SOLVER, _error
     from ..sweep.spec import SpecError, load_spec
 
     try:
@@ -93,9 +93,9 @@ def run(args) -> int:
           f"({rep.wall_time_s:.1f} s)")
     print(f"results:    {out / runner.RESULTS}")
     if rep.failed:
+        # a solver-kind failure (exit 3), reported here: under `python -m strainbeam_ros.cli` the CLI's
+        # exception classes are __main__'s, not the ones this module could import
         first = next(r for r in rep.rows if r.get("status") != "ok")
-        from ..cli import SimulationFailed
-
-        raise SimulationFailed(f"sweep {spec.name}: {rep.failed} of {rep.points} points failed (point "
-                               f"{first['point']}: {first.get('error')}); see {out / runner.RESULTS}")
+        return _error(f"sweep {spec.name}: {rep.failed} of {rep.points} points failed (point {first['point']}: "
+                      f"{first.get('error')}); see {out / runner.RESULTS}", EXIT_SOLVER)
     return EXIT_OK if rep.complete else EXIT_SOLVER
