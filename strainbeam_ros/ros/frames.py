@@ -16,6 +16,24 @@ WORLD_FRAME = "world"
 BODY_FRAME = "body"
 
 
+def known_frames(prefix: str, members=()) -> list[str]:
+    """The frame ids this model's messages use: `<prefix>world` (G), `<prefix>body` (B) and the lifting
+    members' names (aero/state's frame_id, as published: without the prefix)."""
+    return [prefix + WORLD_FRAME, prefix + BODY_FRAME, *members]
+
+
+def frame_error(frame_id: str, prefix: str, members=(), accepted=(WORLD_FRAME,)) -> str | None:
+    """Why `frame_id` cannot be taken for a command given in one of the `accepted` frames (names without
+    the prefix), or None.  An empty frame id means the first accepted frame (ROS's default header)."""
+    if not frame_id or frame_id in [prefix + a for a in accepted]:
+        return None
+    known = known_frames(prefix, members)
+    want = " or ".join(repr(prefix + a) for a in accepted)
+    if frame_id in known:
+        return f"frame {frame_id!r} is not accepted here (give it in {want}, or leave frame_id empty)"
+    return f"unknown frame {frame_id!r} (known: {', '.join(known)}; this input takes {want} or an empty frame_id)"
+
+
 def vector_to_ros(v: np.ndarray) -> np.ndarray:
     """(..., 3) vectors in the paper's axes -> REP-103 axes."""
     return np.asarray(v, float) @ R_ROS_PAPER.T

@@ -6,8 +6,10 @@ vector is converted to REP-103 axes by frames.py.  Tested on its own (tests/ros/
 from __future__ import annotations
 
 import array
+import bisect
 import importlib
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -92,15 +94,40 @@ class CommandError(ValueError):
     """A command message that cannot be applied; the node logs and counts it, and keeps simulating."""
 
 
-def deflections_from_joint_state(msg, surfaces: dict) -> dict:
+@dataclass(frozen=True)
+class InputLimits:
+    """What one command may carry (the solver node's parameters max_load_force, max_load_moment,
+    max_deflection_rate; the run's end for stamps).  Beyond them a command is rejected and counted, so
+    no single message can end a run; inf: no limit."""
+    max_force: float = math.inf  # N, |force| of one load
+    max_moment: float = math.inf  # N m, |moment| of one load
+    max_deflection_rate: float = math.inf  # rad/s, |velocity| of a JointState entry
+    latest_ns: int | None = None  # sim time (ns) of the run's end: a later stamp could never apply
+
+
+def check_stamp(stamp, limits: InputLimits | None) -> int:
+    """A command's stamp in ns; CommandError when it lies after the run's end (it could never apply:
+    sec = 2^31 - 1 would hold a load, or satisfy every command lock-step wait, for ever)."""
+    ns = stamp_ns(stamp)
+    if limits is not None and limits.latest_ns is not None and ns > limits.latest_ns:
+        raise CommandError(f"stamped t = {ns / 1e9:.9g} s, after the run's end at t = {limits.latest_ns / 1e9:.9g} s "
+                           f"(sim time; 0 = now)")
+    return ns
+
+
+def deflections_from_joint_state(msg, surfaces: dict, limits: InputLimits | None = None) -> dict:
     """sensor_msgs/JointState -> {surface: (delta, delta_dot)}.  `surfaces` maps names to (min, max).
-    Rejects unknown names, NaN/Inf, mismatched array lengths and deflections beyond the limits."""
+    Rejects unknown names, NaN/Inf, mismatched array lengths, deflections beyond the limits, rates
+    beyond limits.max_deflection_rate and stamps after limits.latest_ns.  header.frame_id is not read
+    (a joint's deflection has no frame)."""
+    check_stamp(msg.header.stamp, limits)
     names = list(msg.name)
     pos = list(msg.position)
     vel = list(msg.velocity)
     if len(pos) != len(names) or (vel and len(vel) != len(names)):
         raise CommandError(f"JointState arrays have lengths name {len(names)}, position {len(pos)}, "
                            f"velocity {len(vel)}")
+    max_rate = math.inf if limits is None else limits.max_deflection_rate
     out = {}
     for i, n in enumerate(names):
         if n not in surfaces:
@@ -112,8 +139,61 @@ def deflections_from_joint_state(msg, surfaces: dict) -> dict:
         lo, hi = surfaces[n]
         if not lo <= d <= hi:
             raise CommandError(f"deflection {d:g} rad of {n!r} is outside its limits [{lo:g}, {hi:g}]")
+        if abs(dd) > max_rate:
+            raise CommandError(f"deflection rate {dd:g} rad/s of {n!r} exceeds max_deflection_rate = {max_rate:g} rad/s")
         out[n] = (d, dd)
     return out
+
+
+class SequenceGaps:
+    """Messages of one publisher that never reached a callback: gaps in its publication sequence
+    numbers (rclpy's MessageInfo).  A subscription queue that overflowed drops the oldest samples
+    without any event; the gap after them counts them.  Counted from a publisher's first message taken
+    on; a number at or below the last one starts over (a new publisher)."""
+
+    def __init__(self):
+        self.last: int | None = None
+        self.missing = 0
+
+    def seen(self, seq) -> int:
+        """The messages missing before this one (0 when seq is None: the middleware has no numbers)."""
+        if seq is None:
+            return 0
+        gap = seq - self.last - 1 if self.last is not None and seq > self.last else 0
+        self.last = seq
+        self.missing += gap
+        return gap
+
+    def restart(self):
+        """Publishers came or went: the next number starts a new count (numbers of different
+        publishers interleave, and rclpy does not say whose a message is)."""
+        self.last = None
+
+
+class Held:
+    """A stamped command that holds from its stamp on until a later one takes over (loads/external,
+    wind/command): the value in force at a time, and those stamped later waiting their turn (at most
+    `capacity`, so a flood of future stamps cannot grow without bound)."""
+
+    def __init__(self, capacity: int = 1000):
+        self.capacity = capacity
+        self.current = None
+        self.pending: list = []  # [(stamp ns, arrival, value)], sorted
+        self._arrivals = 0
+
+    def put(self, ns: int, value):
+        if len(self.pending) >= self.capacity:
+            raise CommandError(f"{len(self.pending)} commands are already waiting for their stamps (the limit)")
+        self._arrivals += 1
+        bisect.insort(self.pending, (ns, self._arrivals, value), key=lambda e: e[:2])
+
+    def at(self, ns: int):
+        """The value in force at sim time ns (a later arrival with the same stamp wins)."""
+        k = bisect.bisect_right(self.pending, ns, key=lambda e: e[0])
+        if k:
+            self.current = self.pending[k - 1][2]
+            del self.pending[:k]
+        return self.current
 
 
 def beam_state(t: float, step: int, eps, eps_dot, q, qd, modal: bool, positions_G, rotations_G,
@@ -314,34 +394,48 @@ def strip_subset(aev, on):
     return replace(aev, **per_strip)
 
 
-def applied_loads_from_msg(msg, stations: dict) -> list:
+def applied_loads_from_msg(msg, stations: dict, limits: InputLimits | None = None, frame_prefix: str = "",
+                           members=()) -> list:
     """strainbeam_msgs/ExternalLoadArray -> [core.structure.AppliedLoad].  `stations` maps names to
     (member index, s).  Dead loads are in the world frame (REP-103 axes, converted to G here);
-    follower loads in the local frame (w_x, w_y, w_z) as the message documents.  Rejects unknown
-    stations or members, s off the member, NaN/Inf."""
+    follower loads in the local frame (w_x, w_y, w_z) as the message documents.  Rejects a header
+    frame other than `<frame_prefix>world` or empty (`members`: the other known frames, named in the
+    reason), unknown stations or members, s off the member, NaN/Inf, a |force| or |moment| beyond
+    `limits`, a stamp after the run's end."""
     from ..core.structure import AppliedLoad
 
-    members = {}
+    err = frames.frame_error(msg.header.frame_id, frame_prefix, members)
+    if err:
+        raise CommandError(f"{err}; dead loads are in the world frame, follower loads in the local frame w")
+    check_stamp(msg.header.stamp, limits)
+    lim = limits or InputLimits()
+    members_at = {}
     for name, (mi, s) in stations.items():
         if name.endswith("/tip"):
-            members[name[:-4]] = (mi, s)
+            members_at[name[:-4]] = (mi, s)
     out = []
     for i, ld in enumerate(msg.loads):
         f = np.array([ld.force.x, ld.force.y, ld.force.z], float)
         m = np.array([ld.moment.x, ld.moment.y, ld.moment.z], float)
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(m)) and math.isfinite(ld.s)):
             raise CommandError(f"load {i}: non-finite force, moment or s")
+        if np.linalg.norm(f) > lim.max_force:
+            raise CommandError(f"load {i}: |force| = {np.linalg.norm(f):.6g} N exceeds max_load_force = "
+                               f"{lim.max_force:g} N")
+        if np.linalg.norm(m) > lim.max_moment:
+            raise CommandError(f"load {i}: |moment| = {np.linalg.norm(m):.6g} N m exceeds max_load_moment = "
+                               f"{lim.max_moment:g} N m")
         if ld.station:
             if ld.station not in stations:
                 raise CommandError(f"load {i}: unknown station {ld.station!r} (known: {', '.join(sorted(stations))})")
             mi, s = stations[ld.station]
         else:
             if ld.member:
-                if ld.member not in members:
-                    raise CommandError(f"load {i}: unknown member {ld.member!r} (known: {', '.join(members)})")
-                mi, length = members[ld.member]
-            elif len(members) == 1:
-                mi, length = next(iter(members.values()))
+                if ld.member not in members_at:
+                    raise CommandError(f"load {i}: unknown member {ld.member!r} (known: {', '.join(members_at)})")
+                mi, length = members_at[ld.member]
+            elif len(members_at) == 1:
+                mi, length = next(iter(members_at.values()))
             else:
                 raise CommandError(f"load {i}: name a member or a station (the structure has several members)")
             if not 0.0 <= ld.s <= length:
@@ -353,15 +447,23 @@ def applied_loads_from_msg(msg, stations: dict) -> list:
     return out
 
 
-def wind_from_msg(msg) -> tuple[int, np.ndarray]:
+def wind_from_msg(msg, world: str | None = None, members=(), limits: InputLimits | None = None
+                  ) -> tuple[int, np.ndarray]:
     """geometry_msgs/Vector3Stamped (world frame, REP-103 axes, m/s) -> (start time ns, wind in G).
-    Rejects NaN/Inf and frames other than the world frame (or empty)."""
+    Rejects NaN/Inf, a stamp after the run's end, and frames other than `world` (the prefixed world
+    frame) or empty; without `world`, any frame id ending in 'world'."""
     v = np.array([msg.vector.x, msg.vector.y, msg.vector.z], float)
     if not np.all(np.isfinite(v)):
         raise CommandError("non-finite wind")
-    if msg.header.frame_id and not msg.header.frame_id.endswith(frames.WORLD_FRAME):
-        raise CommandError(f"wind must be given in the world frame, got frame {msg.header.frame_id!r}")
-    return stamp_ns(msg.header.stamp), frames.vector_from_ros(v)
+    fid = msg.header.frame_id
+    if world is None:
+        if fid and not fid.endswith(frames.WORLD_FRAME):
+            raise CommandError(f"wind must be given in the world frame, got frame {fid!r}")
+    else:
+        err = frames.frame_error(fid, world[:-len(frames.WORLD_FRAME)], members)
+        if err:
+            raise CommandError(f"wind must be given in the world frame: {err}")
+    return check_stamp(msg.header.stamp, limits), frames.vector_from_ros(v)
 
 
 # ---- serialized outputs: CDR bytes straight from numpy (no per-element Python objects) ----

@@ -10,23 +10,38 @@ Topics (relative names, so namespaces and remapping work; REP-103 frames, see ro
   beam/state               strainbeam_msgs/BeamState strains, modal coordinates, node poses and velocities
   strain_gauges            strainbeam_msgs/StrainGaugeArray   all virtual gauges of the case
   strain_gauges/<name>     strainbeam_msgs/StrainGauge        one topic per gauge
-  /diagnostics             diagnostic_msgs/DiagnosticArray    real-time factor, iterations, rejected commands
+  /diagnostics             diagnostic_msgs/DiagnosticArray    real-time factor, iterations, commands received,
+                                                              rejected, dropped
   control_surfaces/command sensor_msgs/JointState    (subscribed) deflections, rad (velocity optional)
+  loads/external, wind/command                       (subscribed) loads, wind (held from their stamp on)
 Services: ~/pause, ~/resume, ~/reset, ~/step (std_srvs/Trigger: one step),
-~/step_n (strainbeam_msgs/StepN), ~/set_rate (strainbeam_msgs/SetRate).
+~/step_n (strainbeam_msgs/StepN), ~/set_rate (strainbeam_msgs/SetRate).  As Gazebo's: a step request
+is taken while paused or in service lock-step, answered once its steps are done (or a pause, reset,
+the run's end or a divergence cut it short: the answer says after how many); while running freely it
+is refused.  Its answer is deferred (an async callback awaiting the loop's progress), so the loop keeps
+stepping and serving callbacks in between.
 Pacing (parameter `pace`): fast (as fast as it can), realtime (wall clock x `rate`),
 lockstep (advance only on ~/step or ~/step_n).
-Parameters (PARAMETERS below, all declared with their defaults) come from the case file named
+Parameters (RULES below: default, check, live or read-only) come from the case file named
 by `case` plus `overrides` (dotted `--set` strings), and from ROS: `--ros-args -p name:=value`
-or `--ros-args --params-file solver.yaml` (node name `strainbeam_solver`).
+or `--ros-args --params-file solver.yaml` (node name `strainbeam_solver`).  Start-up values and live
+changes (set_parameters) pass the same checks; a bad start-up value is one error line, exit 2.
 """
 from __future__ import annotations
 
 import gc
+import math
 import time
+from collections import deque
+from typing import Callable, NamedTuple
 
-import numpy as np
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from geometry_msgs.msg import Vector3Stamped
@@ -44,52 +59,161 @@ from . import frames, messages, outputs
 from .aero_link import AeroLink
 from .pacing import Pacer
 
-# every parameter with its default, in one place
-PARAMETERS = {
-    "case": "cantilever_1m",
-    "overrides": [""],
-    "pace": "fast",
-    "rate": 1.0,
-    "duration": 0.0,  # s of simulated time; 0: the case's transient.duration
-    "publish_every": 1,
-    "modes": 0,  # 0: FEM
-    "about": "",  # modes about: undeformed | deformed ('' = the case's)
-    "frame_prefix": "",
-    "wait_for_subscribers": 0,  # hold the first publish until this many subscribers see beam/poses
-    "wait_for_all_topics": False,  # hold it until every output topic has a subscriber (a recorder)
-    "aero_mode": "node",  # node: inflow owned by the aero node (partitioned); embedded: monolithic in-process
-    "aero_coupling": "predicted",  # predicted | linearized | exact (core/aero/partitioned.py)
-    "aero_timeout": 5.0,  # s of wall time for one aero reply
-    "aero_startup_timeout": 30.0,  # s of wall time to wait for the aero node to appear
-    "lockstep_trigger": "service",  # lockstep advances on ~/step(_n) (service) or on controller commands (command)
-    "control_period": 1,  # steps per control period (lockstep_trigger = command)
-    "command_timeout": 2.0,  # s of wall time to wait for the command stamped for the period's start
+# ---- parameters: every one with its default, its rule and whether it may change while running ----
+
+class Rule(NamedTuple):
+    default: object
+    check: Callable  # value -> the value to use; ValueError(reason) when it is not acceptable
+    live: bool = False  # may change while running (set_parameters); otherwise read-only once started
+
+
+def _number(lo: float, strict: bool = True, inf: bool = False):
+    def check(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or (math.isinf(v) and not inf) \
+                or (v <= lo if strict else v < lo):
+            more = "inf allowed" if inf else "finite"
+            raise ValueError(f"must be a number {'>' if strict else '>='} {lo:g} ({more}), got {v!r}")
+        return float(v)
+    return check
+
+
+def _integer(lo: int):
+    def check(v):
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise ValueError(f"must be an integer >= {lo}, got {v!r}")
+        return v
+    return check
+
+
+def _choice(*options):
+    def check(v):
+        if v not in options:
+            raise ValueError(f"must be one of {', '.join(repr(o) for o in options)}, got {v!r}")
+        return v
+    return check
+
+
+def _text(v):
+    if not isinstance(v, str):
+        raise ValueError(f"must be a string, got {v!r}")
+    return v
+
+
+def _case(v):
+    if not isinstance(v, str) or not v.strip():
+        raise ValueError(f"must name a case file or a case in config/cases, got {v!r}")
+    return v
+
+
+def _texts(v):
+    if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) for x in v):
+        raise ValueError(f"must be a list of strings, got {v!r}")
+    return list(v)
+
+
+def _flag(v):
+    if not isinstance(v, bool):
+        raise ValueError(f"must be true or false, got {v!r}")
+    return v
+
+
+RULES = {
+    "case": Rule("cantilever_1m", _case),
+    "overrides": Rule([""], _texts),
+    "pace": Rule("fast", _choice("fast", "realtime", "lockstep"), live=True),
+    "rate": Rule(1.0, _number(0.0), live=True),
+    "duration": Rule(0.0, _number(0.0, strict=False)),  # s of simulated time; 0: the case's transient.duration
+    "publish_every": Rule(1, _integer(1), live=True),
+    "modes": Rule(0, _integer(0)),  # 0: FEM
+    "about": Rule("", _choice("", "undeformed", "deformed")),  # modes about ('' = the case's)
+    "frame_prefix": Rule("", _text),
+    "wait_for_subscribers": Rule(0, _integer(0)),  # hold the first publish until this many subscribers see beam/poses
+    "wait_for_all_topics": Rule(False, _flag),  # hold it until every output topic has a subscriber (a recorder)
+    "aero_mode": Rule("node", _choice("node", "embedded")),  # node: inflow in the aero node; embedded: in-process
+    "aero_coupling": Rule("predicted", _choice(*partitioned.SCHEMES)),  # core/aero/partitioned.py
+    "aero_timeout": Rule(5.0, _number(0.0), live=True),  # s of wall time for one aero reply
+    "aero_startup_timeout": Rule(30.0, _number(0.0)),  # s of wall time to wait for the aero node to appear
+    "lockstep_trigger": Rule("service", _choice("service", "command")),  # ~/step(_n) or controller commands
+    "control_period": Rule(1, _integer(1), live=True),  # steps per control period (lockstep_trigger = command)
+    "command_timeout": Rule(2.0, _number(0.0), live=True),  # s of wall time to wait for the period's command
+    # what one command may carry (messages.InputLimits): beyond it the command is rejected and counted
+    "max_load_force": Rule(1e6, _number(0.0, inf=True), live=True),  # N, |force| of one load of loads/external
+    "max_load_moment": Rule(1e6, _number(0.0, inf=True), live=True),  # N m, |moment| of one load
+    "max_deflection_rate": Rule(100.0, _number(0.0, inf=True), live=True),  # rad/s, control_surfaces/command velocity
 }
+PARAMETERS = {name: r.default for name, r in RULES.items()}
+LIVE = [name for name, r in RULES.items() if r.live]
+
+# commands are taken at up to COMMAND_RATE_HZ in bursts: each subscription queue holds one second of them
+# (the loop takes every waiting command between two steps); a message lost anyway is counted from the gap
+# in its publisher's sequence numbers (dropped_commands on /diagnostics)
+COMMAND_RATE_HZ = 1000
+COMMAND_QUEUE_DEPTH = COMMAND_RATE_HZ
+COMMAND_QOS = QoSProfile(depth=COMMAND_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST)
+
+
+def check_parameters(values: dict) -> dict:
+    """The start-up values checked by the same rules as a live change; ConfigError names the first bad one."""
+    out = {}
+    for name, v in values.items():
+        try:
+            out[name] = RULES[name].check(v)
+        except ValueError as e:
+            raise ConfigError(f"parameter {name}", "", str(e)) from None
+    return out
+
+
+def check_change(name: str, value, current) -> tuple[object, str | None]:
+    """A live set_parameters of `name` (the value to use, or None and the reason it is refused).
+    Names that are not ours (use_sim_time, ...) are rclpy's to check."""
+    rule = RULES.get(name)
+    if rule is None:
+        return value, None
+    if not rule.live:
+        if value == current:  # a whole parameter file loaded again: nothing changes
+            return value, None
+        return None, f"{name} is read-only while running (live: {', '.join(LIVE)})"
+    try:
+        return rule.check(value), None
+    except ValueError as e:
+        return None, f"{name}: {e}"
+
+
+class _StepRequest:
+    """A ~/step or ~/step_n being served: answered when its steps are done, or when a pause, reset, the
+    end of the run or a divergence cuts it short."""
+
+    __slots__ = ("asked", "done", "future", "success", "message", "step", "t")
+
+    def __init__(self, asked: int):
+        self.asked, self.done = asked, 0
+        self.future = Future()
+        self.success, self.message, self.step, self.t = False, "", 0, 0.0
+
+    def finish(self, success: bool, message: str, state):
+        self.success, self.message, self.step, self.t = success, message, int(state.index), float(state.t)
+        self.future.set_result(True)
 
 
 class SolverNode(Node):
     def __init__(self, **overrides):
         super().__init__("strainbeam_solver")
+        # typed by the rules, not by the default's type: rate:=2 is a rate, and a string for a number is
+        # refused with the rule's reason
         for name, default in PARAMETERS.items():
-            self.declare_parameter(name, overrides.get(name, default))
-        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+            self.declare_parameter(name, overrides.get(name, default), ParameterDescriptor(dynamic_typing=True))
+        p = check_parameters({name: self.get_parameter(name).value for name in PARAMETERS})
         self.params = p
         ov = [o for o in p["overrides"] if o]
         self.case = load_case(resolve_case_path(p["case"]), ov)
         modes = p["modes"] or None
         self.system, _, _ = solvers.build_system(self.case, modes=modes, about=p["about"] or None)
-        if p["aero_mode"] not in ("node", "embedded"):
-            raise ConfigError(f"parameter aero_mode: must be node or embedded, got {p['aero_mode']!r}")
-        if p["lockstep_trigger"] not in ("service", "command"):
-            raise ConfigError(f"parameter lockstep_trigger: must be service or command, got {p['lockstep_trigger']!r}")
         self.embedded_aero = self.system.aero  # None without aero; the local strip geometry in node mode
         self.link = None
         if self.case.aero is not None and p["aero_mode"] == "node":
             self.link = AeroLink(self.context, self.get_namespace(), p["frame_prefix"] + frames.BODY_FRAME,
                                  p["aero_timeout"], p["aero_startup_timeout"])
-            if p["aero_coupling"] not in partitioned.SCHEMES:
-                raise ConfigError(f"parameter aero_coupling: must be one of {', '.join(partitioned.SCHEMES)}, "
-                                  f"got {p['aero_coupling']!r}")
             self.system = partitioned.partition(self.system, self.link, p["aero_coupling"])
         tr = self.case.transient
         self.dt = tr.dt
@@ -98,10 +222,13 @@ class SolverNode(Node):
         self.n_steps = int(round(self.duration / self.dt))
         self.tip = self.system.asm.tip_node(self.case.tip_member)
         self.surfaces = {}
+        self.lifting = []  # member names aero/state uses as frame ids
         if self.case.aero is not None:
             self.surfaces = {c.name: (c.min_deflection, c.max_deflection) for c in self.case.aero.control_surfaces}
+            self.lifting = [self.case.structure.members[m].name for m in self.case.aero.members]
         self.world = p["frame_prefix"] + frames.WORLD_FRAME
         self.body = p["frame_prefix"] + frames.BODY_FRAME
+        self.limits = self._limits()
         publish_aero = self.case.aero is not None and self.link is None
         self.out = outputs.Outputs(self.case, self.system, p["frame_prefix"],
                                    self.embedded_aero if publish_aero else None)
@@ -109,34 +236,78 @@ class SolverNode(Node):
                      for topic, ty in outputs.topic_types(self.case, publish_aero).items()}
         self.pub_poses = self.pubs["beam/poses"]
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_service(StepN, "~/step_n", self._on_step_n)
+        # a step request's callback lasts until its steps are done: in a callback group of its own (a
+        # mutually exclusive group would hold every other callback of the node back until then)
+        stepping = ReentrantCallbackGroup()
+        self.create_service(StepN, "~/step_n", self._on_step_n, callback_group=stepping)
         self.create_service(SetRate, "~/set_rate", self._on_set_rate)
-        self.create_subscription(JointState, "control_surfaces/command", self._on_command, 10)
-        self.create_subscription(ExternalLoadArray, "loads/external", self._on_loads, 10)
-        self.wind = None  # (start time ns, wind in G) from wind/command
+        # per command topic: messages taken by a callback, rejected, and missing from the publisher's sequence
+        self.inputs = {}
+        self._subscribe("control", JointState, "control_surfaces/command", self._on_command)
+        self._subscribe("loads", ExternalLoadArray, "loads/external", self._on_loads)
+        self.wind = messages.Held()  # (wind in G) from wind/command, by stamp
         if self.case.aero is not None and self.case.aero.wind_input:
-            self.create_subscription(Vector3Stamped, "wind/command", self._on_wind, 10)
+            self._subscribe("wind", Vector3Stamped, "wind/command", self._on_wind)
         self.stations = _stations(self.case)
-        self.create_service(Trigger, "~/pause", self._srv(lambda: setattr(self, "paused", True), "paused"))
+        self.create_service(Trigger, "~/pause", self._srv(self._pause, "paused"))
         self.create_service(Trigger, "~/resume", self._srv(lambda: setattr(self, "paused", False), "resumed"))
-        self.create_service(Trigger, "~/reset", self._srv(self.reset, "reset to the initial state"))
-        self.create_service(Trigger, "~/step", self._srv(lambda: setattr(self, "pending", self.pending + 1),
-                                                         "step queued"))
+        self.create_service(Trigger, "~/reset", self._srv(self._reset_now, "reset to the initial state"))
+        self.create_service(Trigger, "~/step", self._on_step, callback_group=stepping)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.deflections: dict = {}
-        self.applied: tuple = ()  # (start time ns, [structure.AppliedLoad]) of loads/external
+        self.applied = messages.Held()  # [structure.AppliedLoad] of loads/external, by stamp
         self.last_command_ns = -1  # stamp of the latest accepted control command
         self.command_timeouts = 0
         self.wall_step_s = 0.0  # wall time in the stepper (aero exchanges included), for /diagnostics
         self.wall_publish_s = 0.0  # wall time building and publishing messages
         self.rejected = 0
+        self.callbacks = 0  # callbacks served (drain() takes waiting commands until none is left)
+        self._warned_at = -math.inf  # wall time of the last level-1 diagnostic of a rejection
         self.rate_changed = False
         self.wall_start = time.monotonic()
         self.paused = False
-        self.pending = 0
+        self.step_requests: deque[_StepRequest] = deque()
         self.failed: str | None = None
         self.started = False
-        self.pacer: Pacer | None = None  # realtime pacing (run() makes it at the first step)
+        self.pacer: Pacer | None = None  # realtime pacing (run() makes it at the first paced step)
         self.reset()
+
+    # ---- parameters ----
+
+    def _limits(self) -> messages.InputLimits:
+        p = self.params
+        return messages.InputLimits(p["max_load_force"], p["max_load_moment"], p["max_deflection_rate"],
+                                    latest_ns=int(round(self.n_steps * self.dt * 1e9)))
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        for prm in params:
+            _, reason = check_change(prm.name, prm.value, self.params.get(prm.name))
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params):
+        """Applied at once: the loop reads pace, rate, publish_every, control_period and command_timeout
+        at every step; a new pace or rate re-anchors the real-time pacing."""
+        for prm in params:
+            if prm.name not in RULES or not RULES[prm.name].live:
+                continue
+            value = RULES[prm.name].check(prm.value)
+            if prm.name in ("pace", "rate") and value != self.params[prm.name]:
+                self.rate_changed = True
+            self.params[prm.name] = value
+            if prm.name == "aero_timeout" and self.link is not None:
+                self.link.timeout = value
+        self.limits = self._limits()
+
+    def _on_set_rate(self, request, response):
+        result = self.set_parameters([Parameter("rate", value=float(request.rate))])[0]
+        response.success = result.successful
+        response.message = f"rate {self.params['rate']:g}" if result.successful else result.reason
+        return response
+
+    # ---- services ----
 
     def _srv(self, action, text):
         def cb(request, response):
@@ -146,66 +317,147 @@ class SolverNode(Node):
             return response
         return cb
 
-    def _on_step_n(self, request, response):
-        self.pending += int(request.steps)
-        response.success = True
-        response.message = f"{request.steps} steps queued"
-        response.step = int(self.state.index)
-        response.sim_time = messages.stamp(self.state.t)
+    def _step_refusal(self) -> str | None:
+        """Why ~/step and ~/step_n cannot advance now (Gazebo's rule: only a paused or lock-step world
+        steps on request), or None."""
+        if self.finished:
+            return f"the run is over (step {self.state.index}, t = {self.state.t:.6g} s)" + (
+                f": {self.failed}" if self.failed else "")
+        if self.paused:
+            return None
+        pace, trigger = self.params["pace"], self.params["lockstep_trigger"]
+        if pace == "lockstep" and trigger == "service":
+            return None
+        if pace == "lockstep":
+            return "lock-step on control commands: the controller advances the run; ~/pause it to step by hand"
+        return f"running freely (pace {pace}): ~/pause first, or run with pace lockstep"
+
+    async def _steps(self, n: int) -> tuple[bool, str, int, float]:
+        """Advance n steps, answering when they are done (the loop takes them one at a time, serving
+        callbacks in between: a ~/pause or ~/reset cuts a long request short)."""
+        reason = self._step_refusal()
+        if reason is not None:
+            return False, reason, int(self.state.index), float(self.state.t)
+        if n == 0:
+            return True, "0 steps", int(self.state.index), float(self.state.t)
+        req = _StepRequest(n)
+        self.step_requests.append(req)
+        await req.future
+        return req.success, req.message, req.step, req.t
+
+    async def _on_step_n(self, request, response):
+        response.success, response.message, response.step, t = await self._steps(int(request.steps))
+        response.sim_time = messages.stamp(t)
         return response
 
-    def _on_set_rate(self, request, response):
-        if not (request.rate > 0 and np.isfinite(request.rate)):
-            response.success, response.message = False, f"rate must be positive, got {request.rate}"
-            return response
-        self.params["rate"] = float(request.rate)
-        self.rate_changed = True
-        response.success, response.message = True, f"rate {request.rate:g}"
+    async def _on_step(self, request, response):
+        response.success, response.message, step, t = await self._steps(1)
+        if response.success:
+            response.message = f"step {step}, t = {t:.6g} s"
         return response
+
+    def serve_step_request(self):
+        """One step of the oldest step request; answer it when it is complete or cannot be."""
+        req = self.step_requests[0]
+        if self.advance():
+            req.done += 1
+        if req.done == req.asked:
+            self.step_requests.popleft()
+            req.finish(True, f"{req.done} steps" if req.asked > 1 else "1 step", self.state)
+        elif self.finished:
+            self._end_step_requests(self.failed or "the run reached its end")
+
+    def _end_step_requests(self, why: str):
+        while self.step_requests:
+            req = self.step_requests.popleft()
+            req.finish(False, f"{why} after {req.done} of {req.asked} steps", self.state)
+
+    def _pause(self):
+        self.paused = True
+        self._end_step_requests("paused")
+
+    def _reset_now(self):
+        self.reset()
+        self._end_step_requests("reset")  # answered with the state after the call: the new start
 
     def reset(self):
         self.state = solvers.initial(self.system, self.case)
         self.out.reset(self.state.t)
         self.iterations = 0
         self.residual = 0.0
+        self.last_command_ns = -1  # a command lock-step waits for the controller's answer to the new start
         ev = self.system.evaluate(self.state.q, self.state.qd, self.state.u, self.state.pose, self.state.t,
                                   with_mass=False)
         self.out.update_gauges(self.state.t, ev)
         self._initial_ev = ev
         if self.started:  # at start-up, run() publishes once the subscribers it waits for are there
             self.publish_initial()
+            self.rate_changed = True  # realtime: pace from the new start
 
     def publish_initial(self):
         self.started = True
         self.publish(self.state, self._initial_ev)
         partitioned.commit(self.system, self.state.index, self.state.t)
 
+    # ---- commands ----
+
+    def _subscribe(self, key: str, msg_type, topic: str, handler):
+        counts = self.inputs[key] = {"received": 0, "rejected": 0, "dropped": 0, "publishers": 0}
+        gaps = messages.SequenceGaps()
+
+        def matched(info):
+            counts["publishers"] = info.current_count
+            gaps.restart()
+
+        def cb(msg, info):
+            self.callbacks += 1
+            counts["received"] += 1
+            if counts["publishers"] == 1:  # sequence numbers of several publishers interleave
+                counts["dropped"] += gaps.seen(info.get("publication_sequence_number"))
+            try:
+                handler(msg)
+            except messages.CommandError as e:
+                counts["rejected"] += 1
+                self.rejected += 1
+                text = f"rejected {topic}: {e}"
+                self.get_logger().warn(text, throttle_duration_sec=1.0)
+                now = time.monotonic()
+                if now - self._warned_at > 0.1:  # a flood of bad commands: counted, reported ten times a second
+                    self._warned_at = now
+                    self._diagnose(level=1, message=text)
+
+        self.create_subscription(msg_type, topic, cb, COMMAND_QOS,
+                                 event_callbacks=SubscriptionEventCallbacks(matched=matched))
+
     def _on_loads(self, msg):
-        try:
-            loads = messages.applied_loads_from_msg(msg, self.stations)
-        except messages.CommandError as e:
-            self.rejected += 1
-            self.get_logger().warn(f"rejected external loads: {e}", throttle_duration_sec=1.0)
-            self._diagnose(level=1, message=f"rejected external loads: {e}")
-            return
-        self.applied = (messages.stamp_ns(msg.header.stamp), loads)
+        loads = messages.applied_loads_from_msg(msg, self.stations, self.limits, self.params["frame_prefix"],
+                                                self.lifting)
+        self.applied.put(messages.stamp_ns(msg.header.stamp), loads)
 
     def _on_wind(self, msg):
-        try:
-            self.wind = messages.wind_from_msg(msg)
-        except messages.CommandError as e:
-            self.rejected += 1
-            self.get_logger().warn(f"rejected wind: {e}", throttle_duration_sec=1.0)
-            self._diagnose(level=1, message=f"rejected wind: {e}")
+        start, wind = messages.wind_from_msg(msg, self.world, self.lifting, self.limits)
+        self.wind.put(start, wind)
 
     def _on_command(self, msg: JointState):
-        try:
-            self.deflections.update(messages.deflections_from_joint_state(msg, self.surfaces))
-            self.last_command_ns = messages.stamp_ns(msg.header.stamp)
-        except messages.CommandError as e:
-            self.rejected += 1
-            self.get_logger().warn(f"rejected control command: {e}", throttle_duration_sec=1.0)
-            self._diagnose(level=1, message=f"rejected control command: {e}")
+        self.deflections.update(messages.deflections_from_joint_state(msg, self.surfaces, self.limits))
+        self.last_command_ns = messages.stamp_ns(msg.header.stamp)
+
+    def drain(self, spin, limit: int = COMMAND_QUEUE_DEPTH):
+        """Serve every callback that is waiting (a burst of commands between two steps), at most `limit`.
+        A spin that served none ends it; with a step request pending one more (the executor alternates
+        the request's task with the wait for new work)."""
+        idle = 0
+        for _ in range(limit):
+            before = self.callbacks
+            spin(0.0)
+            if self.callbacks != before:
+                idle = 0
+            else:
+                idle += 1
+                if idle > (1 if self.step_requests else 0):
+                    return
+
+    # ---- stepping ----
 
     @property
     def finished(self) -> bool:
@@ -241,12 +493,15 @@ class SolverNode(Node):
     def _inputs(self, t_next: float) -> dict | None:
         """What the commands set for the step ending at t_next (held over the step)."""
         out = {}
+        ns = int(round(t_next * 1e9))
         if self.deflections:
             out["deflections"] = dict(self.deflections)
-        if self.applied and self.applied[0] <= int(round(t_next * 1e9)):
-            out["applied_loads"] = self.applied[1]
-        if self.wind is not None and self.wind[0] <= int(round(t_next * 1e9)):
-            out["wind"] = self.wind[1]  # the aero node applies its own copy in node mode
+        loads = self.applied.at(ns)
+        if loads:
+            out["applied_loads"] = loads
+        wind = self.wind.at(ns)
+        if wind is not None:
+            out["wind"] = wind  # the aero node applies its own copy in node mode
         return out or None
 
     def publish(self, s: ga.State, ev):
@@ -266,6 +521,7 @@ class SolverNode(Node):
         p = self.params
         if self.state.index % max(int(p["control_period"]), 1) == 0:
             need = int(round(self.state.t * 1e9))
+            start = self.state
             deadline = time.monotonic() + p["command_timeout"]
             while self.last_command_ns < need and rclpy.ok():
                 if time.monotonic() > deadline:
@@ -276,7 +532,7 @@ class SolverNode(Node):
                     self._diagnose(level=1, message=msg)
                     break
                 rclpy.spin_once(self, timeout_sec=0.05)  # returns when the command arrives
-                if self.paused:
+                if self.paused or self.state is not start or self.step_requests:  # paused, reset, stepped by hand
                     return
         self.advance()
 
@@ -285,8 +541,9 @@ class SolverNode(Node):
         self.pub_diag.publish(messages.diagnostics(self.state.t, self.get_name(), {
             "step": self.state.index, "sim_time_s": f"{self.state.t:.6f}",
             "real_time_factor": f"{self.state.t / wall:.4f}", "solver_iterations": self.iterations,
-            "relative_residual": f"{self.residual:.3e}", "rejected_commands": self.rejected,
-            "command_timeouts": self.command_timeouts, "pace": self.params["pace"],
+            "relative_residual": f"{self.residual:.3e}", **self._command_counts(),
+            "command_timeouts": self.command_timeouts, "pace": self.params["pace"], "rate": self.params["rate"],
+            "publish_every": self.params["publish_every"], "paused": self.paused,
             "aero_mode": "none" if self.case.aero is None else self.params["aero_mode"],
             "aero_exchanges": 0 if self.link is None else self.link.exchanges,
             "aero_wait_s": "0" if self.link is None else f"{self.link.wait_s:.4f}",
@@ -294,6 +551,17 @@ class SolverNode(Node):
             "wall_step_s": f"{self.wall_step_s:.4f}", "wall_publish_s": f"{self.wall_publish_s:.4f}",
             **self._coupling_figures(), **(self.pacer.summary() if self.pacer is not None else {})},
             level, message))
+
+    def _command_counts(self) -> dict:
+        """Per command topic: messages taken by a callback, rejected of them, and missing from their
+        publisher's sequence (dropped before a callback saw them); the totals over the topics."""
+        c = self.inputs.values()
+        out = {"received_commands": sum(x["received"] for x in c), "rejected_commands": self.rejected,
+               "dropped_commands": sum(x["dropped"] for x in c)}
+        for key, x in self.inputs.items():
+            out.update({f"{key}_received": x["received"], f"{key}_rejected": x["rejected"],
+                        f"{key}_dropped": x["dropped"]})
+        return out
 
     def _coupling_figures(self) -> dict:
         c = partitioned.coupling_of(self.system)
@@ -345,9 +613,6 @@ def run(node: SolverNode):
             rclpy.spin_once(node, timeout_sec=0.05)
     node.publish_initial()
     node.wall_start = time.monotonic()  # the real-time factor counts from the first step, not from start-up
-    if p["pace"] == "realtime":
-        node.pacer = Pacer(p["rate"], node.dt, node.state.t)
-    pacer = node.pacer
     # everything built so far lives as long as the node: out of the cyclic collector's way, so a full
     # collection does not stall a step (measured: 10-20 ms pauses every few hundred steps without it)
     gc.collect()
@@ -356,39 +621,42 @@ def run(node: SolverNode):
     def spin(timeout):
         rclpy.spin_once(node, timeout_sec=timeout)
 
+    # pace, rate and lockstep_trigger are read at every pass: a live parameter change applies at once
     while rclpy.ok() and not node.finished:
+        if node.step_requests:  # ~/step(_n) while paused or in lock-step: one step, then every callback
+            node.serve_step_request()
+            node.drain(spin)
+            continue
         pace = p["pace"]
-        idle = node.paused or (pace == "lockstep" and node.pending == 0 and p["lockstep_trigger"] == "service")
-        if pace == "realtime" and not idle:
-            if node.rate_changed:  # re-anchor the pacing at the new rate (or after a pause)
-                pacer.anchor(p["rate"], node.state.t)
-                node.rate_changed = False
+        if node.paused or (pace == "lockstep" and p["lockstep_trigger"] == "service"):
+            # spin_once returns as soon as a callback is ready: the long timeout costs no latency
+            spin(0.05)
+            node.rate_changed = True  # realtime: re-anchor when running again, do not catch up
+            continue
+        if pace == "realtime":
+            if node.pacer is None:
+                node.pacer = Pacer(p["rate"], node.dt, node.state.t)
+            elif node.rate_changed:  # re-anchor the pacing at the new rate (or after a pause)
+                node.pacer.anchor(p["rate"], node.state.t)
+            node.rate_changed = False
+            pacer = node.pacer
             t_next = node.state.t + node.dt
             if not pacer.wait_for(t_next, spin):
                 continue  # callbacks served; not due yet
             pacer.released_at(t_next)
             node.advance()
             pacer.finished(t_next)
-            spin(0.0)
+            node.drain(spin)
             continue
-        # spin_once returns as soon as a callback is ready: a long timeout costs no latency where only
-        # callbacks make progress (lock-step, paused), and saves a busy loop
-        spin(0.05 if idle else 0.0)
-        if node.paused:
-            node.rate_changed = True  # realtime: re-anchor when resumed, do not catch up
-            continue
-        if pace == "lockstep":
-            if p["lockstep_trigger"] == "command":
-                node.advance_on_command()
-                continue
-            while node.pending > 0 and not node.finished:
-                node.pending -= 1
-                node.advance()
-            continue
-        node.advance()
+        if pace == "lockstep":  # on control commands
+            node.advance_on_command()
+        else:
+            node.advance()
+        node.drain(spin)
+    node._end_step_requests(node.failed or "the run reached its end")
     if node.failed is None:
         node._diagnose(message="finished")
-    # let the last messages leave before the process ends
+    # let the last messages (and the answers to step requests) leave before the process ends
     for _ in range(20):
         if not rclpy.ok():
             break

@@ -1,5 +1,6 @@
-"""A solver that diverges mid-run (an absurd commanded load) reports it on /diagnostics (level 2)
-and the log, stops stepping with every output at the last good step, and exits with code 3."""
+"""A solver that diverges mid-run from an input it was allowed to take (a load the beam cannot carry,
+inside a max_load_force the operator raised) reports it on /diagnostics (level 2) and the log, stops
+stepping with every output at the last good step, and exits with code 3."""
 import os
 import time
 
@@ -19,7 +20,7 @@ from graph_helpers import domain as graph_domain, spawn  # noqa: E402
 def test_divergence_is_reported_and_outputs_stay_at_the_last_good_step():
     domain = graph_domain()
     proc = spawn(domain, "solver_node", "case:=cantilever_1m", "overrides:=['transient.max_iterations=8']",
-                 "pace:=lockstep", "duration:=0.05", "wait_for_subscribers:=1")
+                 "pace:=lockstep", "duration:=0.05", "wait_for_subscribers:=1", "max_load_force:=1e10")
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -51,7 +52,8 @@ def test_divergence_is_reported_and_outputs_stay_at_the_last_good_step():
             ex.spin_once(timeout_sec=0.05)
         assert pub.get_subscription_count() > 0, "the solver never matched the loads publisher"
         # stamped for the step ending at 4 ms, sent before the first three steps are even asked for:
-        # held until then (docs/ros_service.md), it has the whole first exchange to arrive
+        # held until then (docs/ros_service.md), it has the whole first exchange to arrive; 1e9 N is
+        # within the raised limit, so it is taken (the default limit, 1e6 N, would reject it)
         absurd = ExternalLoadArray(loads=[ExternalLoad(station="tip", force=Vector3(z=1e9), follower=True)])
         absurd.header.stamp.nanosec = 4_000_000
         pub.publish(absurd)
