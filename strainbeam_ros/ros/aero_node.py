@@ -20,6 +20,7 @@ import rclpy.executors
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
 from strainbeam_msgs.msg import AeroState, StripLoads, StripMotion
 
 from ..config import ConfigError, load_case, resolve_case_path
@@ -27,7 +28,7 @@ from ..core import structure as stc
 from ..core.aero import partitioned as pt
 from ..core.aero.strips import AeroModel
 from ..core.integrators import generalized_alpha as ga
-from . import frames, messages, outputs
+from . import frames, messages, outputs, stopping
 
 PARAMETERS = {
     "case": "hale_wing_aero",
@@ -107,9 +108,15 @@ class AeroNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
+    # a signal ends the node between two instructions with the context still valid (ros/stopping.py)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping.install()
     try:
         node = AeroNode()
+    except stopping.StopRequested as e:
+        stopping.ignore()
+        rclpy.shutdown()
+        return e.code
     except ConfigError as e:
         print(f"strainbeam aero_node: error: {e}", flush=True)
         rclpy.shutdown()
@@ -117,11 +124,14 @@ def main(args=None):
     try:
         gc.collect()
         gc.freeze()  # the model and the node live as long as the process: out of the collector's way
-        rclpy.spin(node)
+        stopping.spin(node)
         return 0
+    except stopping.StopRequested as e:
+        return e.code
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         return 0
     finally:
+        stopping.ignore()
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -15,10 +15,12 @@ import math
 
 import rclpy
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from strainbeam_msgs.msg import StrainGauge
 
 from ..control import strain_feedback as sf
+from . import stopping
 
 PARAMETERS = {
     "gauge": "root_torsion",
@@ -61,15 +63,22 @@ class ControllerNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = ControllerNode()
+    # a signal ends the node between two instructions with the context still valid (ros/stopping.py)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping.install()
+    node = None
     try:
-        rclpy.spin(node)
+        node = ControllerNode()
+        stopping.spin(node)
         return 0
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+    except stopping.StopRequested as e:
+        return e.code
+    except rclpy.executors.ExternalShutdownException:
         return 0
     finally:
-        node.destroy_node()
+        stopping.ignore()
+        if node is not None:
+            node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
 

@@ -44,6 +44,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import JointState
 from diagnostic_msgs.msg import DiagnosticArray
@@ -55,7 +56,7 @@ from ..config import ConfigError, load_case, resolve_case_path
 from ..core import solvers
 from ..core.aero import partitioned
 from ..core.integrators import generalized_alpha as ga
-from . import frames, messages, outputs
+from . import frames, messages, outputs, stopping
 from .aero_link import AeroLink
 from .pacing import Pacer
 
@@ -664,9 +665,15 @@ def run(node: SolverNode):
 
 
 def main(args=None):
-    rclpy.init(args=args)
+    # a signal ends the run between two instructions with the context still valid (ros/stopping.py)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping.install()
     try:
         node = SolverNode()
+    except stopping.StopRequested as e:  # during start-up (the case, the static solution)
+        stopping.ignore()
+        rclpy.shutdown()
+        return e.code
     except ConfigError as e:
         print(f"strainbeam solver_node: error: {e}", flush=True)
         rclpy.shutdown()
@@ -678,6 +685,8 @@ def main(args=None):
     try:
         run(node)
         return 0 if node.failed is None else 3
+    except stopping.StopRequested as e:
+        return e.code if node.failed is None else 3
     except KeyboardInterrupt:
         return 130
     except ExternalShutdownException:
@@ -685,6 +694,7 @@ def main(args=None):
         # requested stop, not a failure (the run's outputs so far are published)
         return 0 if node.failed is None else 3
     finally:
+        stopping.ignore()
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
