@@ -138,10 +138,10 @@ def _air(Ae, AI, C_BG):
 
 
 @njit(cache=True)
-def _strip(Ae, AI, j, R, p, v, om, acc, omd, lam_j, t, fr, up, F, M, rl, info, a1y, a1z):
-    """Eq. 13-16 and Eq. 14 (without A lambda_dot) of strip j at motion (R, p, v, om, acc, omd) and inflow
-    lam_j (N,): per-length F, M (3,) in B, rl (N,); info = (y_dot, z_dot, alpha, lambda_0, lift)."""
-    b, d, rho, U = Ae.b, Ae.d, Ae.rho, Ae.U
+def _section(Ae, AI, R, p, v, om, acc, omd, t, fr, up):
+    """The section's motion relative to the air at (R, p, v, om, acc, omd): (y_dot, z_dot, alpha_dot, z_ddot,
+    alpha_ddot, w_dot), w_dot of Eq. 14 with the gust's and the turbulence's rates."""
+    b, d, U = Ae.b, Ae.d, Ae.U
     g_amp, g_len, g_start = Ae.gust[0], Ae.gust[1], Ae.gust[2]
     Va0, Va1, Va2 = fr[0], fr[1], fr[2]
     Vd0 = Vd1 = Vd2 = 0.0
@@ -174,6 +174,28 @@ def _strip(Ae, AI, j, R, p, v, om, acc, omd, lam_j, t, fr, up, F, M, rl, info, a
     ad = om[0] * R[0, 0] + om[1] * R[1, 0] + om[2] * R[2, 0]
     zdd = acc[0] * R[0, 2] + acc[1] * R[1, 2] + acc[2] * R[2, 2]
     add = omd[0] * R[0, 0] + omd[1] * R[1, 0] + omd[2] * R[2, 0]
+    # d/dt of z_dot = v_rel . w_z: acceleration part, the air's rate, the frame rate v_rel . (omega x w_z)
+    wz0, wz1, wz2 = R[0, 2], R[1, 2], R[2, 2]
+    c0 = om[1] * wz2 - om[2] * wz1
+    c1 = om[2] * wz0 - om[0] * wz2
+    c2 = om[0] * wz1 - om[1] * wz0
+    zrate = zdd - (Vd0 * wz0 + Vd1 * wz1 + Vd2 * wz2) + vr0 * c0 + vr1 * c1 + vr2 * c2
+    return yd, zd, ad, zdd, add, -zrate + (0.5 * b - d) * add
+
+
+@njit(cache=True)
+def _inflow_rows(Ae, kin, lam_j, rl):
+    """rl (N,) = Eq. 14 without A lambda_dot: (y_dot / b) lambda - c w_dot."""
+    for n in range(Ae.N):
+        rl[n] = (kin[0] / Ae.b) * lam_j[n] - kin[5] * Ae.c_vec[n]
+
+
+@njit(cache=True)
+def _section_loads(Ae, AI, j, R, kin, lam_j, F, M, info, a1y, a1z):
+    """Eq. 13-16 of strip j for its relative motion kin (_section) and inflow lam_j (N,): per-length F, M (3,)
+    in B; info = (y_dot, z_dot, alpha, lambda_0, lift)."""
+    b, d, rho = Ae.b, Ae.d, Ae.rho
+    yd, zd, ad, zdd, add = kin[0], kin[1], kin[2], kin[3], kin[4]
     l0 = 0.0
     for n in range(Ae.N):
         l0 += 0.5 * Ae.b_vec[n] * lam_j[n]
@@ -188,13 +210,6 @@ def _strip(Ae, AI, j, R, p, v, om, acc, omd, lam_j, t, fr, up, F, M, rl, info, a
     # Eq. 15: to the reference axis (the midchord lies d in front of it)
     l_ra = l_mc
     m_ra = m_mc + d * l_mc
-    # d/dt of z_dot = v_rel . w_z: acceleration part, the air's rate, the frame rate v_rel . (omega x w_z)
-    wz0, wz1, wz2 = R[0, 2], R[1, 2], R[2, 2]
-    c0 = om[1] * wz2 - om[2] * wz1
-    c1 = om[2] * wz0 - om[0] * wz2
-    c2 = om[0] * wz1 - om[1] * wz0
-    zrate = zdd - (Vd0 * wz0 + Vd1 * wz1 + Vd2 * wz2) + vr0 * c0 + vr1 * c1 + vr2 * c2
-    wdot = -zrate + (0.5 * b - d) * add
     phi = np.arctan2(zd, yd)
     cp = np.cos(phi)
     sp = np.sin(phi)
@@ -207,13 +222,20 @@ def _strip(Ae, AI, j, R, p, v, om, acc, omd, lam_j, t, fr, up, F, M, rl, info, a
         # Eq. 16: {0, d_ra, l_ra} and {m_ra, 0, 0} in a1
         F[i] = sf * l_ra * a1z[i] + sf * d_mc * a1y[i]
         M[i] = sf * m_ra * R[i, 0]
-    for n in range(Ae.N):
-        rl[n] = (yd / b) * lam_j[n] - wdot * Ae.c_vec[n]
     info[0] = yd
     info[1] = zd
     info[2] = np.arctan2(-zd, yd)
     info[3] = l0
     info[4] = l_ra
+
+
+@njit(cache=True)
+def _strip(Ae, AI, j, R, p, v, om, acc, omd, lam_j, t, fr, up, F, M, rl, info, a1y, a1z):
+    """Eq. 13-16 and Eq. 14 (without A lambda_dot) of strip j at motion (R, p, v, om, acc, omd) and inflow
+    lam_j (N,): per-length F, M (3,) in B, rl (N,); info = (y_dot, z_dot, alpha, lambda_0, lift)."""
+    kin = _section(Ae, AI, R, p, v, om, acc, omd, t, fr, up)
+    _section_loads(Ae, AI, j, R, kin, lam_j, F, M, info, a1y, a1z)
+    _inflow_rows(Ae, kin, lam_j, rl)
 
 
 @njit(cache=True)
@@ -341,8 +363,9 @@ def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, L, 
         omd[i] = m[_MWD + i]
     for n in range(N):
         lam[n] = lam_b[n] + h * (1.0 - g) * a_b[n] + h * g * (af * lamd_b[n] - am * a_b[n]) / (1.0 - am)
-    _strip(Ae, AI, j, R, p, v, om, acc, omd, lam, t, fr, up, F, M, rl, info, a1, a2)
-    yb = gp * info[0] / Ae.b
+    kin = _section(Ae, AI, R, p, v, om, acc, omd, t, fr, up)  # the motion is the same for both lambdas
+    _inflow_rows(Ae, kin, lam, rl)
+    yb = gp * kin[0] / Ae.b
     for n in range(N):
         for c in range(N):
             Sw[n, c] = Ae.A[n, c]
@@ -352,7 +375,7 @@ def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, L, 
     for n in range(N):
         lam[n] += gp * lamd[n]
         a[n] = ((1.0 - af) * lamd[n] + af * lamd_b[n] - am * a_b[n]) / (1.0 - am)
-    _strip(Ae, AI, j, R, p, v, om, acc, omd, lam, t, fr, up, F, M, rl, info, a1, a2)
+    _section_loads(Ae, AI, j, R, kin, lam, F, M, info, a1, a2)
     for i in range(3):
         L[i] = F[i]
         L[3 + i] = M[i]
@@ -380,10 +403,16 @@ def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, fd_ste
     ap = np.empty(N)
     mp = np.empty(24)
     mw = np.empty((8, 3))
+    # the loads depend on the position only through a gust or turbulence: those columns are zero otherwise
+    moves = Ae.gust[0] != 0.0 or AI.turb.shape[0] > 0
     for j in range(Ae.n_strips):
         _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, L0[j], lam[j], lamd[j],
                             a[j], Sw, rw, rl, info, F, M, a1, a2, mw)
         for c in range(24):
+            if c >= _MP and c < _MP + 3 and not moves:
+                for r in range(6):
+                    J[j, r, c] = 0.0
+                continue
             for k in range(24):
                 mp[k] = m0[j, k]
             hc = fd_step * max(abs(m0[j, c]), 1.0)
