@@ -22,6 +22,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small dense matrices: thre
 
 import argparse
 import json
+import signal
 import sys
 import time
 import warnings
@@ -64,6 +65,12 @@ def _positive_float(text: str) -> float:
     if not (x > 0 and np.isfinite(x)):
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
     return x
+
+
+def _path(text: str) -> str:
+    if not text.strip():  # '' would be the working directory
+        raise argparse.ArgumentTypeError("expected a path, got an empty one")
+    return text
 
 
 def _count(minimum: int):
@@ -111,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="time step, s (default: transient.dt)")
     sp.add_argument("--modes", type=_count(0), default=None, metavar="K",
                     help="modal solution with the first K modes of the case's kinds (0: full FEM)")
-    sp.add_argument("--out", default=None, metavar="DIR",
+    sp.add_argument("--out", type=_path, default=None, metavar="DIR",
                     help="write summary.json, timeseries.csv, result.npz and a bag of every topic the "
                          "nodes would publish (DIR/bag, rosbag2 MCAP) into DIR")
     sp.add_argument("--aero", choices=("node", "embedded"), default="node",
@@ -152,6 +159,21 @@ def _add_launch(sub):
                     help="also start the example strain-feedback controller (lock-step waits for its commands)")
     sp.add_argument("--record", default=None, metavar="DIR", help="record every topic into a bag folder DIR")
     sp.add_argument("--viz", action="store_true", help="stream the run to a rerun viewer (live bridge)")
+    sp.add_argument("--namespace", type=_namespace, default=None, metavar="NAME",
+                    help="every node, topic and service of the run under /NAME (/clock, /diagnostics too): "
+                         "runs on one ROS domain never mix")
+    sp.add_argument("--network", action="store_true",
+                    help="DDS on the normal network interfaces (default: loopback only, config/dds/loopback.xml)")
+
+
+def _namespace(text: str) -> str:
+    import re
+
+    name = text.strip("/")
+    if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*", name) or "__" in name:
+        raise argparse.ArgumentTypeError(f"expected a ROS namespace (letters, digits, _ and /, starting with a "
+                                         f"letter), got {text!r}")
+    return "/" + name
 
 
 def _speeds(text: str):
@@ -333,7 +355,7 @@ OUT_CHUNK_DURATION_NS = 100_000_000
 OUT_CHUNK_BYTES = 256 << 10
 
 
-def _check_run_size(case, path, duration: float, dt: float) -> None:
+def _check_run_size(case, path, duration: float, dt: float, args) -> None:
     """Refuse a run beyond the step limit, or whose histories would not fit in memory, before it starts."""
     from .config import LIMIT_ENV, ConfigError, check_memory, resource_limit
 
@@ -341,8 +363,11 @@ def _check_run_size(case, path, duration: float, dt: float) -> None:
     try:
         limit = int(resource_limit("steps"))
         if not steps <= limit:
-            raise UsageError(f"--duration {duration:g} s / --dt {dt:g} s = {steps:.4g} time steps exceed the "
-                             f"limit of {limit} ({LIMIT_ENV['steps']}=N raises it)")
+            what = (f"--duration {duration:g} s" if args.duration is not None else
+                    f"{path}: transient.duration {duration:g} s") + " / " + \
+                   (f"--dt {dt:g} s" if args.dt is not None else f"transient.dt {dt:g} s")
+            raise UsageError(f"{what} = {steps:.4g} time steps exceed the limit of {limit} "
+                             f"({LIMIT_ENV['steps']}=N raises it)")
         outputs = steps / case.transient.output_every + 1
         elements = sum(m.elements for m in case.structure.members)
         nodes = elements + len(case.structure.members)
@@ -410,8 +435,6 @@ class _OutFolder:
 
 
 def cmd_simulate(args) -> int:
-    import signal
-
     from .core.solvers import TransientResult, simulate
     from .io.results import result_arrays, write_results
 
@@ -425,7 +448,7 @@ def cmd_simulate(args) -> int:
     dt = case.transient.dt if args.dt is None else args.dt
     if dt > duration:
         raise UsageError(f"--dt {dt:g} s is longer than the duration {duration:g} s")
-    _check_run_size(case, path, duration, dt)
+    _check_run_size(case, path, duration, dt, args)
     folder = _OutFolder(Path(args.out)) if args.out is not None else None
     system, modes, idx = _system(case, args)
     info = _solver_info(system, modes, idx)
@@ -607,7 +630,8 @@ def cmd_launch(args) -> int:
 
     path, case = _load(args)  # validate the case (one clear line) before starting any process
     return launch(str(path), pace=args.pace, duration=args.duration or 0.0, overrides=args.overrides,
-                  rate=args.rate, aero=args.aero, controller=args.controller, record=args.record, viz=args.viz)
+                  rate=args.rate, aero=args.aero, controller=args.controller, record=args.record, viz=args.viz,
+                  namespace=args.namespace, network=args.network)
 
 
 COMMANDS = {"modes": cmd_modes, "static": cmd_static, "simulate": cmd_simulate, "flutter": cmd_flutter,
@@ -622,6 +646,8 @@ def _error(msg: str, code: int) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if hasattr(signal, "SIGXFSZ"):  # over `ulimit -f` a write fails with EFBIG (one line), not a core dump
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     try:
         args = build_parser().parse_args(argv)
     except UsageError as e:

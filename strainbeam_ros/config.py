@@ -148,13 +148,6 @@ def _check_resources(case: Case, file: str) -> None:
                  file, "structure.elements")
 
 
-def check_steps(steps: int, file: str, key: str) -> None:
-    limit = int(resource_limit("steps"))
-    if steps > limit:
-        raise ConfigError(file, key, f"{steps:.4g} time steps exceed the limit of {limit} "
-                                     f"({LIMIT_ENV['steps']}=N raises it)")
-
-
 # --------------------------------------------------------------------------------------
 # Schema of key names (values are checked by the builders below).  A dict is a mapping
 # with these fixed keys; Named(sub) a mapping with user-chosen keys; Items(sub) a list
@@ -696,7 +689,6 @@ class _V:
         dt = self.number(tr.get("dt"), "transient.dt", d.dt, positive=True)
         if dt > duration:
             raise self.err("transient.dt", f"must not exceed transient.duration ({_fmt(duration)} s), got {_fmt(dt)}")
-        check_steps(int(round(duration / dt)), self.file, "transient.dt")
         transient = TransientSettings(
             duration=duration, dt=dt,
             rho_inf=self.number(tr.get("rho_inf"), "transient.rho_inf", d.rho_inf, lo=0.0, hi=1.0),

@@ -66,7 +66,7 @@ def load(args):
     if args.overrides and not args.case:
         raise CommandError(f"{args.command}: --set needs --case")
     bag = Path(args.bag)
-    if not bag.exists():
+    if not str(args.bag).strip() or not bag.exists():
         raise CommandError(f"{args.command}: no bag at {args.bag}")
     if bag.is_dir() and not any(bag.glob("*.mcap")) and (bag / "bag").is_dir():
         bag = bag / "bag"  # the output folder of `strainbeam simulate --out DIR`
