@@ -134,26 +134,33 @@ def generalized_loads(L, Sy, X, W, zeta, Q, Qd):
     RB = np.zeros(6)
     k2.point_loads(L.el_parent, L.st_el, W.G, W.XiF, W.XiO, C_BG, X.pl_station, X.pl_force, X.pl_moment,
                    X.pl_follower, X.pl_factor, RF, RB)
-    Fn = np.zeros((Nn, 3))
-    Mn = np.zeros((Nn, 3))
-    k2.distributed(L.seg_a, L.seg_b, L.seg_w, G, C_BG, X.dl_weight, X.dl_force, X.dl_moment, X.dl_follower,
-                   X.dl_factor, Fn, Mn)
-    if X.ap_node.shape[0]:
-        k2.applied(G, C_BG, X.ap_node, X.ap_weight, X.ap_force, X.ap_moment, X.ap_follower, Fn, Mn)
-    wr = np.empty((Nn, 6))
-    k2.node_wrench(G, Fn, Mn, wr, RB)
-    Qx = np.empty((E, 4))
-    k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Qx)
-    RF += Qx
+    nodal = X.ap_node.shape[0] > 0
+    for d in range(X.dl_factor.shape[0]):
+        nodal = nodal or X.dl_factor[d] != 0.0
+    Qx = np.zeros((E, 4))
+    if nodal:  # the nodal loads' pass over the whole structure only when there are any (a step's cost)
+        Fn = np.zeros((Nn, 3))
+        Mn = np.zeros((Nn, 3))
+        k2.distributed(L.seg_a, L.seg_b, L.seg_w, G, C_BG, X.dl_weight, X.dl_force, X.dl_moment,
+                       X.dl_follower, X.dl_factor, Fn, Mn)
+        if X.ap_node.shape[0]:
+            k2.applied(G, C_BG, X.ap_node, X.ap_weight, X.ap_force, X.ap_moment, X.ap_follower, Fn, Mn)
+        wr = np.empty((Nn, 6))
+        k2.node_wrench(G, Fn, Mn, wr, RB)
+        k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Qx)
+        RF += Qx
     k4.project(Sy, RF, Q)
     for i in range(Sy.n_body):
         Q[nq + i] = RB[i]
-    for e in range(E):
-        for i in range(4):
-            s = 0.0
-            for j in range(4):
-                s += L.K_el[e, i, j] * W.eps_dot[e, j]
-            Qx[e, i] = L.damping * s
+    if L.damping != 0.0:
+        for e in range(E):
+            for i in range(4):
+                s = 0.0
+                for j in range(4):
+                    s += L.K_el[e, i, j] * W.eps_dot[e, j]
+                Qx[e, i] = L.damping * s
+    else:
+        Qx[:] = 0.0
     k4.project(Sy, Qx, Qd)
     for i in range(Sy.n_body):
         Qd[nq + i] = 0.0
