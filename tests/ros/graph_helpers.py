@@ -7,6 +7,12 @@ import subprocess
 import sys
 import time
 
+from strainbeam_ros.ros import dds
+
+# the project's loopback-only DDS transport (ros/dds.py), for this process's probes and for every
+# node it starts (they apply it themselves too)
+dds.apply()
+
 FIRST, COUNT = 20, 200  # domains 20..219
 _count = itertools.count()
 _used: set[int] = set()
@@ -26,7 +32,8 @@ def domain() -> int:
 
 
 def env(dom: int) -> dict:
-    """The environment of a node process on domain `dom`: localhost discovery, typed fields checked."""
+    """The environment of a node process on domain `dom`: localhost discovery (on loopback only, ros/dds.py),
+    typed fields checked."""
     return dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                 ROS_PYTHON_CHECK_FIELDS="1", OPENBLAS_NUM_THREADS="1")
 
