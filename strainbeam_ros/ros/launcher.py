@@ -4,6 +4,15 @@ ros2 launch is not available from PyPI; this is the small part of it the project
 each node runs in its own process group; SIGINT/SIGTERM (or the end of the run) stops
 them with SIGINT, then SIGTERM, then SIGKILL after grace periods, and waits for every
 one, so no process is left behind.
+
+`namespace` puts every node, topic and service of the run under /NAME, /clock and /diagnostics
+included (remapped to /NAME/clock, /NAME/diagnostics), so that runs on one ROS domain never mix;
+a launch that finds a solver (or another launch) of the same namespace on the graph refuses.
+The nodes get the loopback-only DDS profile (ros/dds.py) unless `network`.
+
+Exit codes (docs/ros_service.md): 0 the run ended (or SIGTERM) and every node exited cleanly,
+130 interrupted (SIGINT), 2 a bad case or option, or the namespace is taken, 3 the solver
+stopped (no convergence, no aero node), 1 another node failed or died.
 """
 from __future__ import annotations
 
@@ -13,39 +22,94 @@ import subprocess
 import sys
 import time
 
+from . import dds
 
-def _node_cmd(module: str, params: dict) -> list[str]:
-    cmd = [sys.executable, "-m", module, "--ros-args"]
+SOLVER_NAME = "strainbeam_solver"
+LAUNCH_NAME = "strainbeam_launch"  # the launcher's own probe node: it claims the namespace from the start
+CLAIM_WINDOW_S = 2.0  # s (wall) of discovery before deciding that no run holds the namespace
+EXIT_CONFIG, EXIT_INTERRUPTED = 2, 130
+
+
+class NamespaceTaken(Exception):
+    """Another run holds the namespace on this domain (one line for the user)."""
+
+
+def _normalize_ns(namespace: str | None) -> str:
+    ns = (namespace or "").strip("/")
+    return "/" + ns if ns else "/"
+
+
+def _ros_args(namespace: str) -> list[str]:
+    if namespace == "/":
+        return []
+    # the absolute topics of the run follow it into the namespace: two runs must not share a clock
+    return ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock",
+            "-r", f"/diagnostics:={namespace}/diagnostics"]
+
+
+def _node_cmd(module: str, params: dict, namespace: str = "/") -> list[str]:
+    cmd = [sys.executable, "-m", module, "--ros-args", *_ros_args(namespace)]
     for k, v in params.items():
         cmd += ["-p", f"{k}:={v}"]
     return cmd
 
 
-def graph_lines(timeout: float = 30.0, expect_nodes: int = 1) -> list[str]:
-    """Nodes and topics (with types) seen on the graph, via a short-lived probe node; waits (at most
-    `timeout`) for the nodes and for the solver's topics, since start-up takes seconds on a busy machine."""
-    import rclpy
+class Probe:
+    """The launcher's node on the graph (node `strainbeam_launch` in the run's namespace): claims the
+    namespace, then lists the run's nodes and topics.  rclpy's signal handlers stay out (the
+    launcher's own decide), so a Ctrl-C during start-up is a clean stop too."""
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    try:
-        probe = rclpy.create_node("strainbeam_launch_probe", context=ctx)
+    def __init__(self, namespace: str):
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+
+        self.rclpy = rclpy
+        self.namespace = namespace
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(LAUNCH_NAME, namespace=namespace, context=self.ctx)
+        self.scope = "" if namespace == "/" else namespace + "/"
+
+    def _ours(self, ns: str) -> bool:
+        return ns == self.namespace or (self.scope and ns.startswith(self.scope))
+
+    def holder(self, window: float = CLAIM_WINDOW_S, stop=lambda: False) -> str | None:
+        """The fully qualified name of a solver or another launch in our namespace, if one shows up
+        within `window` s of discovery (our own probe is listed once)."""
+        ns = self.namespace
+        deadline = time.monotonic() + window
+        while time.monotonic() < deadline and not stop():
+            nodes = self.node.get_node_names_and_namespaces()
+            for name, limit in ((SOLVER_NAME, 0), (LAUNCH_NAME, 1)):
+                if sum(1 for n in nodes if n == (name, ns)) > limit:
+                    return ns.rstrip("/") + "/" + name
+            time.sleep(0.05)
+        return None
+
+    def graph_lines(self, timeout: float = 30.0, expect_nodes: int = 1, stop=lambda: False) -> list[str]:
+        """Nodes and topics (with types) of the run, as the graph shows them; waits (at most `timeout`)
+        for the nodes and for the solver's topics, since start-up takes seconds on a busy machine."""
+        node = self.node
         deadline = time.monotonic() + timeout
         names = []
-        while time.monotonic() < deadline:
-            names = [n for n in probe.get_node_names_and_namespaces() if n[0] != probe.get_name()]
-            seen = {t for t, _ in probe.get_topic_names_and_types()}
+        while time.monotonic() < deadline and not stop():
+            names = [n for n in node.get_node_names_and_namespaces()
+                     if n[0] != LAUNCH_NAME and self._ours(n[1])]
+            seen = {t for t, _ in node.get_topic_names_and_types()}
             if len(names) >= expect_nodes and any(t.endswith("/beam/poses") for t in seen):
                 time.sleep(0.5)  # the last publishers of a node appear just after its first
                 break
             time.sleep(0.1)
-        topics = probe.get_topic_names_and_types()
+        topics = [(t, ty) for t, ty in node.get_topic_names_and_types() if not self.scope or t.startswith(self.scope)]
         out = ["nodes:"] + [f"  {ns.rstrip('/')}/{n}" for n, ns in sorted(names)]
         out += ["topics:"] + [f"  {t}  [{', '.join(ty)}]" for t, ty in sorted(topics)]
-        probe.destroy_node()
         return out
-    finally:
-        rclpy.shutdown(context=ctx)
+
+    def close(self) -> None:
+        try:
+            self.node.destroy_node()
+        finally:
+            self.rclpy.shutdown(context=self.ctx)
 
 
 def _has_aero(case: str, overrides) -> bool:
@@ -71,17 +135,28 @@ def stop(procs, grace: float = 5.0) -> None:
 
 def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), rate: float = 1.0,
            out=sys.stdout, aero: str = "node", controller: bool = False, record: str | None = None,
-           viz: bool = False, extra_nodes=()) -> int:
+           viz: bool = False, extra_nodes=(), namespace: str | None = None, network: bool = False) -> int:
     """Start the nodes of a case; `extra_nodes` are (name, module, params) started as well."""
+    ns = _normalize_ns(namespace)
+    if network:  # the normal interfaces, for the nodes and for our own probe
+        env = dds.network()
+        for var in (dds.PROFILE_VAR, dds.RANGE_VAR, dds.MODE_VAR):
+            if var in env:
+                os.environ[var] = env[var]
+            else:
+                os.environ.pop(var, None)
+    else:
+        dds.apply()
     params = {"case": case, "pace": pace, "duration": float(duration), "rate": float(rate), "aero_mode": aero}
     common = {"case": case}
     if overrides:
         params["overrides"] = common["overrides"] = "[" + ",".join(repr(o) for o in overrides) + "]"
     nodes = []
     if record:
-        # the solver <-> aero node protocol (several messages per step) is not part of the run's record
+        # the solver <-> aero node protocol (several messages per step) is not part of the run's record;
+        # relative names: they resolve in the run's namespace
         nodes.append(("recorder", "strainbeam_ros.ros.recorder_node", {
-            "output": record, "exclude": "[/rosout,/parameter_events,/aero/motion,/aero/loads]", **common}))
+            "output": record, "exclude": "[/rosout,/parameter_events,aero/motion,aero/loads]", **common}))
         params["wait_for_all_topics"] = True  # the bag starts with the initial state
     if viz:
         nodes.append(("rerun_bridge", "strainbeam_ros.ros.rerun_bridge", dict(common)))
@@ -92,9 +167,6 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         nodes.append(("aero_node", "strainbeam_ros.ros.aero_node", common))
     nodes.extend(extra_nodes)
     nodes.append(("solver_node", "strainbeam_ros.ros.solver_node", params))
-    procs = []
-    for name, module, prm in nodes:
-        procs.append(subprocess.Popen(_node_cmd(module, prm), start_new_session=True))
     names = [n for n, _, _ in nodes]
     stopping = {"sig": None}
 
@@ -102,11 +174,26 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         stopping["sig"] = signum
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    procs = []
+    probe = None
     try:
-        print("launched: " + ", ".join(f"{n} (pid {p.pid})" for n, p in zip(names, procs)) + f"; pace {pace}",
-              file=out, flush=True)
+        probe = Probe(ns)
+        held = probe.holder(stop=lambda: stopping["sig"] is not None)
+        if held is not None:
+            flag = "another --namespace NAME" if ns != "/" else "--namespace NAME"
+            print(f"strainbeam: error: launch: {held} is already on ROS domain {os.environ.get('ROS_DOMAIN_ID', '0')} "
+                  f"(another run): give this one {flag}, or another ROS_DOMAIN_ID", file=sys.stderr, flush=True)
+            return EXIT_CONFIG
+        if stopping["sig"] is not None:
+            print(f"stopping on {signal.Signals(stopping['sig']).name}", file=out, flush=True)
+            return EXIT_INTERRUPTED if stopping["sig"] == signal.SIGINT else 0
+        for name, module, prm in nodes:
+            procs.append(subprocess.Popen(_node_cmd(module, prm, ns), start_new_session=True))
+        print("launched: " + ", ".join(f"{n} (pid {p.pid})" for n, p in zip(names, procs)) + f"; pace {pace}"
+              + (f"; namespace {ns}" if ns != "/" else ""), file=out, flush=True)
         # the solver brings a second node (its aero link) when the aero node runs
-        for line in graph_lines(expect_nodes=len(procs) + ("aero_node" in names)):
+        for line in probe.graph_lines(expect_nodes=len(procs) + ("aero_node" in names),
+                                      stop=lambda: stopping["sig"] is not None):
             print(line, file=out, flush=True)
         # the run is over when the solver ends (the other nodes serve it), or on a signal, or when a
         # serving node dies: a recorder that cannot write must not leave the run going on unrecorded
@@ -125,9 +212,12 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         if died is not None:
             return 1
         if stopping["sig"] is not None:
-            return 0 if all(c in (0, -signal.SIGINT, 130) for c in codes) else 1
+            clean = all(c in (0, 130, -signal.SIGINT, -signal.SIGTERM) for c in codes)
+            return (EXIT_INTERRUPTED if stopping["sig"] == signal.SIGINT else 0) if clean else 1
         return max(codes) if codes else 0
     finally:
         stop(procs)
+        if probe is not None:
+            probe.close()
         for s, h in old.items():
             signal.signal(s, h)

@@ -5,10 +5,16 @@
 
 Raw subscriptions (no decode); each topic's subscription QoS is adapted to what its publishers offer
 (reliable only if all offer reliable, transient_local only if all do), and the offered profiles go
-into the channel metadata, as rosbag2 records them.  Log time = sim time in ns: the message's own
-stamp when the type starts with a std_msgs/Header or builtin_interfaces/Time (read from the raw
-CDR bytes), else the latest /clock (0 before the first).  SIGINT/SIGTERM finalize the bag and exit
-0; a write error (disk full, ...) is logged and exits 1; a bag that cannot be created exits 2.
+into the channel metadata, as rosbag2 records them.  Log time = the sim time of the run's /clock
+this node follows, in ns (docs/recording.md, "The log-time rule"): a message's own stamp (read
+from the raw CDR bytes of a type that starts with a std_msgs/Header or builtin_interfaces/Time)
+only when it lies within `stamp_window` of that clock, else the clock (0 before the first): one
+message stamped far away cannot move the bag's end.  When the clock goes back (a ~/reset) the
+log times go on from where they were, one clock step later, and a status on the run's
+/diagnostics marks the reset: log times never decrease, no two copies of a step share one.
+In a namespace (`--ros-args -r __ns:=/NAME`, as `strainbeam launch --namespace`) it records only
+the topics under it.  SIGINT/SIGTERM finalize the bag and exit 0; a write error (disk full, ...)
+is logged and exits 1; a bag that cannot be created exits 2.
 """
 from __future__ import annotations
 
@@ -41,6 +47,7 @@ PARAMETERS = {
     "max_bag_duration": 0.0,  # s of log (sim) time one file may span before a new one starts (0: never)
     "discovery_period": 0.1,  # s (wall) between graph scans for new topics
     "queue_depth": 1000,  # keep_last depth of each subscription: room while the recorder catches up
+    "stamp_window": 1.0,  # s of sim time: a stamp further than this from the followed /clock is not a log time
     "case": "",  # the run's case (name or file): its resolved YAML text goes into the bag's custom_data
     "overrides": [""],  # its --set overrides, stored likewise (JSON list)
 }
@@ -75,8 +82,10 @@ class RecorderNode(Node):
             self.declare_parameter(name, default)
         p = {name: self.get_parameter(name).value for name in PARAMETERS}
         self.params = p
-        self.wanted = {absolute_topic(t) for t in p["topics"] if t}
-        self.exclude = {absolute_topic(t) for t in p["exclude"] if t}
+        self.wanted = {self._resolve(t) for t in p["topics"] if t}
+        self.exclude = {self._resolve(t) for t in p["exclude"] if t}
+        ns = self.get_namespace()
+        self.scope = "" if ns == "/" else ns + "/"  # in a namespace: only the run's own topics
         output = p["output"] or time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         custom, case_problem = None, None
         if p["case"]:
@@ -90,12 +99,20 @@ class RecorderNode(Node):
                              max_chunk_duration_ns=int(round(p["max_chunk_duration"] * 1e9)), custom_data=custom,
                              max_bagfile_size=int(p["max_bag_size"]),
                              max_bagfile_duration_ns=int(round(float(p["max_bag_duration"]) * 1e9)))
-        self.clock_ns = 0
+        self.clock_ns = 0  # the latest /clock of the run (sim time)
+        self.clock_step_ns = 0  # its latest increment: where log times go on after a reset
+        self.offset_ns = 0  # added to sim time for the log time: the sim time consumed by earlier resets
+        self.window_ns = int(round(float(p["stamp_window"]) * 1e9))
+        if not self.window_ns > 0:
+            raise ValueError(f"parameter stamp_window: must be > 0 s, got {p['stamp_window']}")
+        self.clock_topic = self._resolve(CLOCK_TOPIC)  # /NAME/clock when launched in a namespace
+        self.resets = 0
         self.subs: dict[str, object] = {}
         self.skipped: set[str] = set()  # topics that cannot be recorded (warned once)
         # sim time for types without a stamp; best effort matches reliable and best-effort publishers
         self.create_subscription(message_class("rosgraph_msgs/msg/Clock"), CLOCK_TOPIC, self._on_clock,
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
+                                 QoSProfile(depth=int(p["queue_depth"]), reliability=ReliabilityPolicy.BEST_EFFORT),
+                                 raw=True)
         self.discover()
         self.create_timer(float(p["discovery_period"]), self.discover)
         if case_problem:
@@ -103,10 +120,51 @@ class RecorderNode(Node):
         self.get_logger().info(f"recording {'all topics' if not self.wanted else ', '.join(sorted(self.wanted))} "
                                f"into {self.bag.folder}")
 
+    def _resolve(self, topic: str) -> str:
+        """A topic as this node resolves it (namespace, remapping): what the graph lists."""
+        try:
+            return self.resolve_topic_name(topic)
+        except Exception:  # an invalid name: kept as given, it matches nothing
+            return absolute_topic(topic)
+
     def _on_clock(self, data: bytes) -> None:
-        t = leading_stamp_ns(data)
-        if t is not None:
-            self.clock_ns = t
+        if self.clock_topic not in self.subs:  # once /clock is recorded, its recorded copy is followed
+            self._follow(leading_stamp_ns(data))
+
+    def _follow(self, t: int | None) -> None:
+        """Follow the run's clock; a clock that goes back is a reset: the log time goes on."""
+        if t is None:
+            return
+        if t < self.clock_ns:
+            last = self.clock_ns + self.offset_ns
+            self.offset_ns += self.clock_ns - t + max(self.clock_step_ns, 1)
+            self.resets += 1
+            self._mark_reset(self.clock_ns, t, last)
+        elif t > self.clock_ns:
+            self.clock_step_ns = t - self.clock_ns
+        self.clock_ns = t
+
+    def log_time(self, stamp: int | None) -> int:
+        if stamp is None or abs(stamp - self.clock_ns) > self.window_ns:
+            return self.clock_ns + self.offset_ns
+        return stamp + self.offset_ns
+
+    def _mark_reset(self, old: int, t: int, last_log: int) -> None:
+        """A status on the run's /diagnostics, at the first log time after the reset."""
+        from rclpy.serialization import serialize_message
+
+        from .messages import diagnostics
+
+        at = t + self.offset_ns
+        text = (f"reset: sim time went back from {old / 1e9:.6g} s to {t / 1e9:.6g} s; log time goes on "
+                f"at {at / 1e9:.6g} s (the last before: {last_log / 1e9:.6g} s)")
+        topic = self._resolve("/diagnostics")
+        if topic not in self.bag.topics:
+            self.bag.add_topic(topic, "diagnostic_msgs/msg/DiagnosticArray", qos_yaml([]))
+        msg = diagnostics(t / 1e9, self.get_name(), {"resets": self.resets, "sim_time_s": f"{t / 1e9:.6f}",
+                                                     "log_time_s": f"{at / 1e9:.6f}"}, 0, text)
+        self.bag.write(topic, at, serialize_message(msg))
+        self.get_logger().info(text)
 
     def _skip(self, topic: str, why: str) -> None:
         if topic not in self.skipped:
@@ -120,6 +178,8 @@ class RecorderNode(Node):
                 continue
             if (self.wanted and topic not in self.wanted) or (not self.wanted and topic in self.exclude):
                 continue
+            if self.scope and not topic.startswith(self.scope):
+                continue  # another run's topic (or a global one) on the same domain
             if len(type_names) != 1:
                 self._skip(topic, f"it has several types {type_names}")
                 continue
@@ -140,15 +200,13 @@ class RecorderNode(Node):
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
     def _writer(self, topic: str, stamped: bool):
-        is_clock = topic == CLOCK_TOPIC
+        is_clock = topic == self.clock_topic
 
         def on_message(data: bytes) -> None:
             t = leading_stamp_ns(data) if stamped else None
-            if t is None:
-                t = self.clock_ns
-            elif is_clock:
-                self.clock_ns = t
-            self.bag.write(topic, t, data)  # BagWriteError leaves spin_once and stops the node
+            if is_clock:  # the recorded copy may be taken before the followed one
+                self._follow(t)
+            self.bag.write(topic, self.log_time(t), data)  # BagWriteError leaves spin_once and stops the node
 
         return on_message
 
