@@ -197,3 +197,13 @@ def test_simulate_json_and_result_npz_carry_the_invariants(capsys, tmp_path):
     for k in INVARIANT_FIELDS:
         np.testing.assert_array_equal(arrays[k], result_arrays(r)[k])
     np.testing.assert_allclose(arrays["energy_balance"], r.energy_balance, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("follower", ["false", "true"])
+def test_energy_balance_closes_under_distributed_dead_and_follower_loads(follower):
+    load = ("loads.distributed=[{name: q, s_start: 0.5, s_end: 1.0, force: [0.0, 5.0, 40.0], "
+            f"moment: [1.0, 0.0, 0.0], follower: {follower}, time: {{kind: sine, frequency: 20.0}}}}]")
+    r = _cantilever(1.0, 1e-3, 0.1, "loads.points=[]", load)
+    W = np.array(r.external_work)
+    assert W.max() > 0.1
+    assert np.abs(np.array(r.energy_balance)).max() < 1e-5 * W.max()
