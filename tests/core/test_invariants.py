@@ -100,20 +100,19 @@ def test_cantilever_energy_balance_closes_to_second_order_with_rho_inf_one():
         assert bal[0] == 0.0 and W.max() > 0.5  # from rest; the load does work
         np.testing.assert_allclose(np.array(r.kinetic_energy) + np.array(r.strain_energy), r.energy, rtol=1e-12)
         errs.append(np.abs(bal).max() / W.max())
-    assert errs[1] < 1e-5  # measured 1.2e-6
+    assert errs[1] < 1e-5  # measured 9.7e-7 (3.7e-6 at 2 ms)
     assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.25)  # O(dt^2)
 
 
 def test_cantilever_energy_balance_with_numerical_dissipation_only_loses_energy():
-    # rho_inf < 1 removes energy from the high modes (docs/numerics.md, "Dissipation"): the balance
-    # goes down, never up beyond the O(dt^2) error of the conserving scheme
+    # rho_inf < 1 dissipates (docs/numerics.md, "Dissipation"): the balance stays below zero, never above
+    # it by more than the O(dt^2) error of the conserving scheme, and its deficit is far beyond that error
     r1 = _cantilever(1.0, 1e-3)
     r = _cantilever(0.0, 1e-3)
-    W = np.array(r.external_work).max()
     bal = np.array(r.energy_balance)
     tol = np.abs(np.array(r1.energy_balance)).max()
     assert bal.max() < 2 * tol
-    assert bal[-1] < -10 * tol  # measured: rho_inf 0 loses 1e-3 of the work, rho_inf 1 keeps 1e-6
+    assert bal.min() < -100 * tol  # measured: rho_inf 0 down to -1.2e-3 of the work, rho_inf 1 within 1e-6
 
 
 def test_structural_damping_work_is_what_the_balance_misses():
