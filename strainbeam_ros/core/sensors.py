@@ -150,6 +150,26 @@ def element_at(s, length: float, n_elements: int):
     return int(e) if e.ndim == 0 else e
 
 
+def reading_matrix(specs, member_lengths, member_elements, member_offsets) -> np.ndarray:
+    """(n_gauges, n_eps) W with noise-free readings = W eps for the whole strain vector eps (members'
+    (4 n_m,) blocks at member_offsets, element-major (eps_x, kx, ky, kz)): a reading is linear in the strains
+    of the element that holds the gauge (surface_strain), so its row is surface_strain of the four unit
+    strains placed there (root side at element boundaries, see `element_at`)."""
+    specs = tuple(specs)
+    n_eps = int(sum(4 * int(n) for n in member_elements))
+    W = np.zeros((len(specs), n_eps))
+    unit = np.eye(4)
+    for i, g in enumerate(specs):
+        m = g.member
+        if m >= len(member_elements):
+            raise ValueError(f"gauge {g.name!r}: member {m} does not exist ({len(member_elements)} members)")
+        n = int(member_elements[m])
+        e = element_at(g.s, float(member_lengths[m]), n)
+        c = int(member_offsets[m]) + 4 * e
+        W[i, c:c + 4] = surface_strain(unit, [g.y] * 4, [g.z] * 4, [g.direction] * 4, [g.poisson] * 4)
+    return W
+
+
 def true_readings(specs, eps_by_member, member_lengths, member_elements) -> np.ndarray:
     """Noise-free strain at each gauge, (n_gauges,).
 
@@ -160,16 +180,10 @@ def true_readings(specs, eps_by_member, member_lengths, member_elements) -> np.n
     specs = tuple(specs)
     if not specs:
         return np.zeros(0)
-    rows = np.empty((len(specs), 4))
-    for i, g in enumerate(specs):
-        m = g.member
-        if m >= len(eps_by_member):
-            raise ValueError(f"gauge {g.name!r}: member {m} does not exist ({len(eps_by_member)} members)")
-        n = int(member_elements[m])
-        eps = np.asarray(eps_by_member[m], float).reshape(n, 4)
-        rows[i] = eps[element_at(g.s, float(member_lengths[m]), n)]
-    return surface_strain(rows, [g.y for g in specs], [g.z for g in specs],
-                          [g.direction for g in specs], [g.poisson for g in specs])
+    offsets = np.concatenate([[0], np.cumsum([4 * int(n) for n in member_elements])[:-1]])
+    W = reading_matrix(specs, member_lengths, member_elements, offsets)
+    eps = np.concatenate([np.asarray(e, float).reshape(-1) for e in eps_by_member])
+    return W @ eps
 
 
 @functools.lru_cache(maxsize=512)

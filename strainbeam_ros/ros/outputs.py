@@ -44,6 +44,7 @@ class Outputs:
         self.body = frame_prefix + frames.BODY_FRAME
         self.embedded_aero = embedded_aero  # publish aero/state from the solver's own model (embedded mode)
         self._members = None  # (member names, node counts) of beam/state
+        self._gauge_matrix = None  # noise-free readings = this @ eps (sensors.reading_matrix)
         self.reset(0.0)
 
     def reset(self, t0: float):
@@ -54,10 +55,12 @@ class Outputs:
         """Advance the gauge electronics (filters, sampling, delay) to the state at t."""
         if not self.case.gauges:
             return
-        asm = self.system.asm
-        true = sensors.true_readings(self.case.gauges, [ev.eps[sl] for sl in asm.eps_slices],
-                                     [m.length for m in asm.structure.members],
-                                     [m.elements for m in asm.structure.members])
+        if self._gauge_matrix is None:
+            asm = self.system.asm
+            self._gauge_matrix = sensors.reading_matrix(self.case.gauges, [m.length for m in asm.structure.members],
+                                                        [m.elements for m in asm.structure.members],
+                                                        [sl.start for sl in asm.eps_slices])
+        true = self._gauge_matrix @ ev.eps
         self.gauge_state, read, valid = sensors.GaugeBank.update(self.case.gauges, self.gauge_state, t, true)
         self.gauge_output = (read, true, valid)
 

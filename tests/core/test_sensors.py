@@ -203,3 +203,25 @@ def test_update_is_pure():
         s0.filt[0] = 1.0  # read-only
     with pytest.raises(ValueError):
         GaugeBank.update(specs, s1, 0.0, [1.0])  # time going backwards
+
+
+def test_reading_matrix_reads_the_element_that_holds_each_gauge():
+    """W eps equals surface_strain of the strains of the element containing the gauge (root side at a
+    boundary), for gauges on two members of a strain vector laid out member after member."""
+    rng = np.random.default_rng(3)
+    lengths, elements = [2.0, 1.5], [4, 3]
+    offsets = [0, 16]
+    specs = [GaugeSpec("a", 0, 0.5, 0.01, 0.02, "axial"),  # boundary 0|1: element 0
+             GaugeSpec("b", 0, 1.9, -0.03, 0.0, "+45", poisson=0.25),
+             GaugeSpec("c", 1, 0.0, 0.0, -0.04, "-45"),
+             GaugeSpec("d", 1, 1.2, 0.02, 0.05, "axial")]
+    W = S.reading_matrix(specs, lengths, elements, offsets)
+    eps = rng.standard_normal(28)
+    for i, g in enumerate(specs):
+        n = elements[g.member]
+        e = S.element_at(g.s, lengths[g.member], n)
+        row = eps[offsets[g.member]:offsets[g.member] + 4 * n].reshape(n, 4)[e]
+        assert (W @ eps)[i] == pytest.approx(S.surface_strain(row, g.y, g.z, g.direction, g.poisson), rel=1e-14)
+    assert np.count_nonzero(W[0, 4:]) == 0  # gauge a reads element 0 of member 0 only
+    members = [eps[:16], eps[16:]]
+    assert np.allclose(S.true_readings(specs, members, lengths, elements), W @ eps, rtol=0, atol=1e-15)
