@@ -227,18 +227,40 @@ def _recorded(system, s: ga.State, tip_node: int, ev, ref=None, work=None):
     return nodes, vec, float(energy)
 
 
-def _work_record(system) -> np.ndarray:
-    """An empty work record for step.s6_run.work_step: (W_ext, W_damp, Q, Qd, v)."""
-    return np.zeros(2 + 3 * (system.nq + system.n_body))
+class WorkRecord:
+    """The work of the external loads and of the structural damping along a run (step.s6_run.work_step),
+    for a loop that steps itself (e.g. the solver node): `advance(state, evaluation, dt, inputs)` after
+    each step, `invariants(state, evaluation)` for the numbers a state reports.  `ws` is the record
+    itself: (W_ext, W_damp, then the last state's loads, damping forces and rates)."""
 
+    def __init__(self, system, s: ga.State, ev=None, inputs: dict | None = None):
+        self.system = system
+        self.ws = np.zeros(2 + 3 * (system.nq + system.n_body))
+        self.advance(s, ev, 0.0, inputs)
 
-def _advance_work(system, s: ga.State, ev, h: float, ws: np.ndarray) -> None:
-    """Carry the work record `ws` over a step of length h to the evaluated state s (h = 0: start it)."""
-    from .step.s6_run import work_step
-    from .system import step_inputs_arrays
-    L, Sy, _, _ = system._arrays
-    work_step(L, Sy, step_inputs_arrays(system, s.t, None), ev.work, np.ascontiguousarray(s.qd, float),
-              np.ascontiguousarray(s.u, float), np.asarray(s.pose.zeta, float), float(h), ws)
+    def advance(self, s: ga.State, ev, h: float, inputs: dict | None = None) -> None:
+        """Carry the record over a step of length h to state s (evaluated in `ev`; `inputs` as the step had
+        them: the loads commanded at run time count)."""
+        from .step.s6_run import work_step
+        from .system import step_inputs_arrays
+        system = self.system
+        if ev is None:
+            ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False, inputs=inputs)
+        L, Sy, _, _ = system._arrays
+        work_step(L, Sy, step_inputs_arrays(system, s.t, inputs), ev.work, np.ascontiguousarray(s.qd, float),
+                  np.ascontiguousarray(s.u, float), np.asarray(s.pose.zeta, float), float(h), self.ws)
+
+    def invariants(self, s: ga.State, ev) -> dict[str, np.ndarray | float]:
+        """Linear and angular momentum (about G's origin, in G), the energies, the works and their balance."""
+        from .step import s6_run as s6
+        _, vec, _ = _recorded(self.system, s, 0, ev, work=self.ws)
+        out = {"momentum": vec[s6.MOMENTUM], "angular_momentum": vec[s6.ANGULAR_MOMENTUM],
+               "kinetic_energy": vec[s6.KINETIC], "strain_energy": vec[s6.STRAIN],
+               "gravity_potential": vec[s6.GRAVITY_POTENTIAL], "external_work": vec[s6.EXTERNAL_WORK],
+               "damping_work": vec[s6.DAMPING_WORK]}
+        out["energy_balance"] = (out["kinetic_energy"] + out["strain_energy"] + out["gravity_potential"]
+                                 - out["external_work"] + out["damping_work"])
+        return {k: (float(v) if np.ndim(v) == 0 else v) for k, v in out.items()}
 
 
 def _compiled_run(system) -> bool:
@@ -288,27 +310,26 @@ def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: 
     def record(s: ga.State, iters: int, ev=None):
         if ev is None:
             ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
-        nodes, vec, energy = _recorded(system, s, tip, ev, ref, ws)
+        nodes, vec, energy = _recorded(system, s, tip, ev, ref, work.ws)
         keep(s.t, nodes, vec, energy, ev.eps.copy(), s.u, iters)
 
     s = initial(system, case)
-    ws = _work_record(system)
     ev0 = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
-    _advance_work(system, s, ev0, 0.0, ws)
+    work = WorkRecord(system, s, ev0)
     record(s, 0, ev0)
     if on_step is not None:
         on_step(s, None)
     try:
         if on_step is None and _compiled_run(system):
             _run_blocks(system, case, s, dt, n_steps, params, tip, ref, record_nodes, res, keep, progress,
-                        duration, ws)
+                        duration, work.ws)
         else:
             for s, info in trajectory(system, s, dt, n_steps, params):
                 res.steps += 1
                 ev = info.evaluation
                 if ev is None:
                     ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
-                _advance_work(system, s, ev, dt, ws)
+                work.advance(s, ev, dt)
                 if s.index % tr.output_every == 0:
                     record(s, info.iterations, ev)
                 if on_step is not None:

@@ -206,3 +206,31 @@ def test_energy_balance_closes_under_distributed_dead_and_follower_loads(followe
     W = np.array(r.external_work)
     assert W.max() > 0.1
     assert np.abs(np.array(r.energy_balance)).max() < 1e-5 * W.max()
+
+
+def test_work_record_of_a_self_stepped_run_counts_the_commanded_loads():
+    # what a node does: its own step loop with loads commanded at run time (inputs, held over a step):
+    # a dead force and moment off a node, a follower force at the tip
+    from strainbeam_ros.core.integrators import generalized_alpha as ga
+    from strainbeam_ros.core.structure import AppliedLoad
+
+    c = case("cantilever_1m", "loads.points=[]", "transient.rho_inf=1.0")
+    system, _, _ = solvers.build_system(c)
+    params = ga.AlphaParams.of(c.transient)
+    s = solvers.initial(system, c)
+    rec = solvers.WorkRecord(system, s)
+    blind = solvers.WorkRecord(system, s)  # told nothing of the commanded loads
+    dt = 1e-3
+    for i in range(100):
+        t = (i + 1) * dt
+        inputs = {"applied_loads": [
+            AppliedLoad(0, 0.73, force=(0.0, 3.0, 25.0 * np.sin(20 * t)), moment=(0.0, np.sin(20 * t), 0.0)),
+            AppliedLoad(0, 1.0, force=(0.0, 0.0, 5.0 * np.cos(20 * t)), follower=True)]}
+        s, info = ga.step(system, s, dt, params, inputs)
+        rec.advance(s, info.evaluation, dt, inputs)
+        blind.advance(s, info.evaluation, dt)
+    inv = rec.invariants(s, info.evaluation)
+    assert inv["external_work"] > 0.1 and inv["kinetic_energy"] + inv["strain_energy"] > 0.1
+    assert abs(inv["energy_balance"]) < 1e-5 * inv["external_work"]  # measured 3e-6
+    off = blind.invariants(s, info.evaluation)
+    assert off["external_work"] == 0.0 and off["energy_balance"] == pytest.approx(inv["external_work"], rel=1e-4)
