@@ -15,7 +15,6 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.serialization import deserialize_message
 
 from ..core.aero.partitioned import COMMIT, INITIAL, STATIC, CouplingError, Pending
 from . import messages
@@ -30,9 +29,8 @@ class AeroLink:
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.pub = self.node.create_publisher(StripMotion, "aero/motion", COUPLING_QOS)
-        # raw subscription + our own deserialize: measured lower latency than rclpy's typed take
+        # raw subscription, parsed from the bytes (ros/messages.py): no message objects on the coupling
         self.node.create_subscription(StripLoads, "aero/loads", self._on_loads, COUPLING_QOS, raw=True)
-        self._loads_type = StripLoads
         self.frame_id = frame_id
         self.timeout = timeout
         self.startup_timeout = startup_timeout
@@ -48,8 +46,8 @@ class AeroLink:
         self.startup_wait_s = 0.0
 
     def _on_loads(self, data: bytes):
-        msg = deserialize_message(data, self._loads_type)
-        self.replies[msg.sequence] = msg
+        sequence, error, loads = messages.loads_from_msg(data)
+        self.replies[sequence] = (error, loads)
 
     def _connect(self):
         deadline = time.monotonic() + self.startup_timeout
@@ -89,12 +87,12 @@ class AeroLink:
         else:
             self.wait_s += time.monotonic() - t0
             self.exchanges += 1
-        msg = self.replies.pop(seq)
+        error, loads = self.replies.pop(seq)
         for old in [k for k in self.replies if k < seq]:
             del self.replies[old]
-        if not msg.ok:
-            raise CouplingError(f"aero node: {msg.error}")
-        return messages.loads_from_msg(msg)
+        if loads is None:
+            raise CouplingError(f"aero node: {error}")
+        return loads
 
     def destroy(self):
         self.executor.remove_node(self.node)

@@ -19,7 +19,6 @@ import rclpy
 import rclpy.executors
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from strainbeam_msgs.msg import AeroState, StripLoads, StripMotion
 
@@ -61,7 +60,7 @@ class AeroNode(Node):
         # (discovery is pairwise), so the last 100 states (1 s at 10 ms steps) are kept for transient-local
         # subscribers that match late (the recorder adopts the offered durability)
         self.pub_state = self.create_publisher(AeroState, "aero/state", STATE_QOS)
-        # raw subscription + our own deserialize: measured lower latency than rclpy's typed take
+        # raw subscription, parsed from the bytes (ros/messages.py): no message objects on the coupling
         self.create_subscription(StripMotion, "aero/motion", self._on_raw_motion, COUPLING_QOS,
                                  raw=True)
         self.wind = None  # (start time ns, wind in G): this node owns the aerodynamics, so it applies it
@@ -79,10 +78,10 @@ class AeroNode(Node):
             self.get_logger().warn(f"rejected wind: {e}", throttle_duration_sec=1.0)
 
     def _on_raw_motion(self, data: bytes):
-        self._on_motion(deserialize_message(data, StripMotion))
+        sequence, req = messages.load_request(data)
+        self._on_motion(sequence, req)
 
-    def _on_motion(self, msg):
-        req = messages.load_request(msg)
+    def _on_motion(self, sequence: int, req):
         if self.wind is not None and req.motion is not None and self.wind[0] <= int(round(req.t * 1e9)):
             req = replace(req, wind=self.wind[1])
         try:
@@ -90,10 +89,10 @@ class AeroNode(Node):
         except pt.CouplingError as e:
             self.get_logger().error(f"cannot answer step {req.step}: {e}")
             if req.kind != pt.COMMIT or req.predict:
-                self.pub_loads.publish(messages.strip_loads(req.t, msg.sequence, req.step, None, str(e), self.body))
+                self.pub_loads.publish(messages.strip_loads(req.t, sequence, req.step, None, str(e), self.body))
             return
         if loads is not None:  # a COMMIT is answered only with a predicted linearization
-            self.pub_loads.publish(messages.strip_loads(req.t, msg.sequence, req.step, loads, "", self.body))
+            self.pub_loads.publish(messages.strip_loads(req.t, sequence, req.step, loads, "", self.body))
             self.answered += 1
         if req.kind == pt.COMMIT:
             # the committed state's evaluation (at the accepted motion, or the last trial answered)

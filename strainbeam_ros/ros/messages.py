@@ -247,10 +247,6 @@ def _f64(x) -> array.array:
     return a
 
 
-def _vec3(field) -> np.ndarray:
-    return np.frombuffer(field, dtype=float).reshape(-1, 3)
-
-
 def _packed_maps():
     """Signed permutations (index, sign) taking a packed strip motion row (24, core.aero.partitioned order)
     and a (force, moment) row (6) from the paper's body axes to REP-103 axes: out[j] = sign[j] * in[index[j]]
@@ -297,80 +293,109 @@ def jacobian_from_ros(J: np.ndarray) -> np.ndarray:
     return out
 
 
-def strip_motion(req, sequence: int, frame_id: str):
-    """core LoadRequest -> strainbeam_msgs/StripMotion (REP-103 axes of the body frame)."""
-    from strainbeam_msgs.msg import StripMotion
-
+def strip_motion(req, sequence: int, frame_id: str) -> bytes:
+    """core LoadRequest -> strainbeam_msgs/StripMotion as CDR bytes (REP-103 axes of the body frame), written
+    from the arrays (the coupling's every-step message: no typed message object)."""
     m = req.motion
-    defl = req.deflections or {}
-    msg = StripMotion(header=header(req.t, frame_id), kind=int(req.kind), sequence=int(sequence),
-                      step=int(req.step), time=float(req.t), dt=float(req.dt), predict=bool(req.predict))
+    w = Cdr()
+    w.header(_ns(req.t), frame_id)
+    w.u8(int(req.kind))
+    w.u8(1 if req.predict else 0)
+    w.u64(int(sequence))
+    w.u64(int(req.step))
+    w.f64(float(req.t))
+    w.f64(float(req.dt))
     if m is None:  # a COMMIT of the last trial carries no motion
-        return msg
-    msg.rotation = _f64(frames.rotation_to_ros(m.R).reshape(-1))
-    msg.position = _f64(frames.vector_to_ros(m.p))
-    msg.velocity = _f64(frames.vector_to_ros(m.v))
-    msg.acceleration = _f64(frames.vector_to_ros(m.acc))
-    msg.angular_velocity = _f64(frames.vector_to_ros(m.omega))
-    msg.angular_acceleration = _f64(frames.vector_to_ros(m.omega_dot))
-    msg.body_attitude = np.ascontiguousarray(frames.rotation_to_ros(req.C_BG).reshape(-1), dtype=float)
-    msg.surface_names = list(defl)
-    msg.deflections = _f64([d for d, _ in defl.values()])
-    msg.deflection_rates = _f64([r for _, r in defl.values()])
-    return msg
+        for _ in range(6):
+            w.u32(0)
+        w.doubles(np.zeros(9))
+        w.u32(0)
+        w.u32(0)
+        w.u32(0)
+        return w.bytes()
+    w.f64_seq(frames.rotation_to_ros(m.R).reshape(-1))
+    for v in (m.p, m.v, m.acc, m.omega, m.omega_dot):
+        w.f64_seq(frames.vector_to_ros(v).reshape(-1))
+    w.doubles(frames.rotation_to_ros(req.C_BG).reshape(-1))
+    defl = req.deflections or {}
+    w.strings(list(defl))
+    w.f64_seq([d for d, _ in defl.values()])
+    w.f64_seq([r for _, r in defl.values()])
+    return w.bytes()
 
 
-def load_request(msg):
-    """strainbeam_msgs/StripMotion -> core LoadRequest (exact inverse of strip_motion)."""
+def load_request(data: bytes):
+    """strainbeam_msgs/StripMotion CDR bytes -> (sequence, core LoadRequest) (exact inverse of strip_motion)."""
     from ..core.aero.partitioned import COMMIT, LoadRequest
     from ..core.aero.strips import StripMotion
 
-    if msg.kind == COMMIT and not len(msg.rotation):
-        return LoadRequest(COMMIT, int(msg.step), float(msg.time), float(msg.dt), None, np.eye(3))
-    R = frames.rotation_from_ros(np.frombuffer(msg.rotation, dtype=float).reshape(-1, 3, 3))
-    motion = StripMotion(R=R, p=frames.vector_from_ros(_vec3(msg.position)),
-                         v=frames.vector_from_ros(_vec3(msg.velocity)),
-                         omega=frames.vector_from_ros(_vec3(msg.angular_velocity)),
-                         acc=frames.vector_from_ros(_vec3(msg.acceleration)),
-                         omega_dot=frames.vector_from_ros(_vec3(msg.angular_acceleration)))
-    defl = {n: (float(d), float(r)) for n, d, r in zip(msg.surface_names, msg.deflections, msg.deflection_rates)}
-    C_BG = frames.rotation_from_ros(np.asarray(msg.body_attitude, float).reshape(3, 3))
-    return LoadRequest(int(msg.kind), int(msg.step), float(msg.time), float(msg.dt), motion, C_BG, defl or None,
-                       predict=bool(msg.predict))
+    r = CdrReader(data)
+    r.header()
+    kind, predict = r.u8(), bool(r.u8())
+    sequence, step = r.u64(), r.u64()
+    t, dt = r.f64(), r.f64()
+    rot = r.f64_seq()
+    vec = [r.f64_seq().reshape(-1, 3) for _ in range(5)]
+    attitude = r.doubles(9)
+    names = r.strings()
+    defl = {n: (float(d), float(v)) for n, d, v in zip(names, r.f64_seq(), r.f64_seq())}
+    if kind == COMMIT and not len(rot):
+        return sequence, LoadRequest(COMMIT, step, t, dt, None, np.eye(3))
+    p, v, acc, omega, omega_dot = (frames.vector_from_ros(x) for x in vec)
+    motion = StripMotion(R=frames.rotation_from_ros(rot.reshape(-1, 3, 3)), p=p, v=v, omega=omega, acc=acc,
+                         omega_dot=omega_dot)
+    C_BG = frames.rotation_from_ros(attitude.reshape(3, 3))
+    return sequence, LoadRequest(kind, step, t, dt, motion, C_BG, defl or None, predict=predict)
 
 
-def strip_loads(t: float, sequence: int, step: int, loads=None, error: str = "", frame_id: str = ""):
-    """core StripLoads (or an error) -> strainbeam_msgs/StripLoads.  A linearized answer's step and time
-    (a predicted one is for the next step) come from `loads`."""
-    from strainbeam_msgs.msg import StripLoads
-
+def strip_loads(t: float, sequence: int, step: int, loads=None, error: str = "", frame_id: str = "") -> bytes:
+    """core StripLoads (or an error) -> strainbeam_msgs/StripLoads as CDR bytes.  A linearized answer's
+    step and time (a predicted one is for the next step) come from `loads`."""
     lin = loads is not None and loads.jacobian is not None
     if lin:
         step, t = loads.step, loads.t
-    msg = StripLoads(header=header(t, frame_id), sequence=int(sequence), step=int(step), time=float(t),
-                     ok=loads is not None, error=error,
-                     linearization_error=math.nan if loads is None else float(loads.linearization_error))
-    if loads is not None:
-        msg.force = _f64(frames.vector_to_ros(loads.force))
-        msg.moment = _f64(frames.vector_to_ros(loads.moment))
+    w = Cdr()
+    w.header(_ns(t), frame_id)
+    w.u64(int(sequence))
+    w.u64(int(step))
+    w.f64(float(t))
+    w.u8(1 if loads is not None else 0)
+    w.string(error)
+    if loads is None:
+        w.f64_seq(np.zeros(0))
+        w.f64_seq(np.zeros(0))
+    else:
+        w.f64_seq(frames.vector_to_ros(loads.force).reshape(-1))
+        w.f64_seq(frames.vector_to_ros(loads.moment).reshape(-1))
     if lin:
-        msg.jacobian = _f64(jacobian_to_ros(loads.jacobian))
-        msg.linearization_point = _f64(motion_rows_to_ros(loads.point))
-    return msg
+        w.f64_seq(jacobian_to_ros(loads.jacobian).reshape(-1))
+        w.f64_seq(motion_rows_to_ros(loads.point).reshape(-1))
+    else:
+        w.f64_seq(np.zeros(0))
+        w.f64_seq(np.zeros(0))
+    w.f64(math.nan if loads is None else float(loads.linearization_error))
+    return w.bytes()
 
 
-def loads_from_msg(msg):
-    """strainbeam_msgs/StripLoads -> core StripLoads (exact inverse of strip_loads)."""
+def loads_from_msg(data: bytes):
+    """strainbeam_msgs/StripLoads CDR bytes -> (sequence, error or None, core StripLoads or None) (exact
+    inverse of strip_loads)."""
     from ..core.aero.partitioned import LOAD_WIDTH, MOTION_WIDTH, StripLoads
 
-    force = frames.vector_from_ros(_vec3(msg.force))
-    moment = frames.vector_from_ros(_vec3(msg.moment))
-    if not len(msg.jacobian):
-        return StripLoads(force=force, moment=moment, linearization_error=float(msg.linearization_error))
-    J = np.frombuffer(msg.jacobian, dtype=float).reshape(-1, LOAD_WIDTH, MOTION_WIDTH)
-    point = np.frombuffer(msg.linearization_point, dtype=float).reshape(-1, MOTION_WIDTH)
-    return StripLoads(force, moment, jacobian_from_ros(J), motion_rows_from_ros(point), int(msg.step),
-                      float(msg.time), float(msg.linearization_error))
+    r = CdrReader(data)
+    r.header()
+    sequence, step, t = r.u64(), r.u64(), r.f64()
+    ok, error = bool(r.u8()), r.string()
+    force = frames.vector_from_ros(r.f64_seq().reshape(-1, 3))
+    moment = frames.vector_from_ros(r.f64_seq().reshape(-1, 3))
+    J, point = r.f64_seq(), r.f64_seq()
+    lin_error = r.f64()
+    if not ok:
+        return sequence, error, None
+    if not len(J):
+        return sequence, None, StripLoads(force=force, moment=moment, linearization_error=lin_error)
+    return sequence, None, StripLoads(force, moment, jacobian_from_ros(J.reshape(-1, LOAD_WIDTH, MOTION_WIDTH)),
+                                      motion_rows_from_ros(point.reshape(-1, MOTION_WIDTH)), step, t, lin_error)
 
 
 def aero_state(t: float, member: str, strip_s, inflow, states_per_strip: int, aev, speed: float):
@@ -543,6 +568,69 @@ class Cdr:
 
     def bytes(self) -> bytes:
         return b"".join(self.parts)
+
+
+class CdrReader:
+    """The reader of what Cdr writes (XCDR1 little endian): the coupling's replies are parsed from the
+    bytes with numpy views, not deserialized into message objects."""
+
+    __slots__ = ("b", "o")
+
+    def __init__(self, data: bytes):
+        self.b = data
+        self.o = 4  # after the encapsulation header
+
+    def _align(self, n: int):
+        self.o += -(self.o - 4) % n
+
+    def u8(self) -> int:
+        v = self.b[self.o]
+        self.o += 1
+        return v
+
+    def u32(self) -> int:
+        self._align(4)
+        v = int.from_bytes(self.b[self.o:self.o + 4], "little")
+        self.o += 4
+        return v
+
+    def u64(self) -> int:
+        self._align(8)
+        v = int.from_bytes(self.b[self.o:self.o + 8], "little")
+        self.o += 8
+        return v
+
+    def f64(self) -> float:
+        self._align(8)
+        v = float(np.frombuffer(self.b, "<f8", 1, self.o)[0])
+        self.o += 8
+        return v
+
+    def string(self) -> str:
+        n = self.u32()
+        s = bytes(self.b[self.o:self.o + n - 1]).decode()
+        self.o += n
+        return s
+
+    def strings(self) -> list:
+        return [self.string() for _ in range(self.u32())]
+
+    def doubles(self, n: int) -> np.ndarray:
+        self._align(8)
+        a = np.frombuffer(self.b, "<f8", n, self.o)
+        self.o += 8 * n
+        return a
+
+    def f64_seq(self) -> np.ndarray:
+        n = self.u32()
+        return self.doubles(n) if n else np.zeros(0)
+
+    def header(self) -> tuple:
+        self._align(4)
+        sec = int.from_bytes(self.b[self.o:self.o + 4], "little", signed=True)
+        nsec = int.from_bytes(self.b[self.o + 4:self.o + 8], "little")
+        self.o += 8
+        return sec * 1_000_000_000 + nsec, self.string()
 
 
 def _ns(t: float) -> int:

@@ -85,13 +85,15 @@ def test_strip_loads_with_jacobian_round_trip_exactly():
     loads = pt.StripLoads(rng.standard_normal((n, 3)), rng.standard_normal((n, 3)), J, point, 7, 0.07, 1.5e-11)
     from strainbeam_msgs.msg import StripLoads
 
-    msg = deserialize_message(__import__("rclpy").serialization.serialize_message(
-        messages.strip_loads(0.06, 42, 6, loads, "", "body")), StripLoads)
-    back = messages.loads_from_msg(msg)
-    assert msg.sequence == 42 and msg.step == 7 and msg.time == 0.07
+    data = messages.strip_loads(0.06, 42, 6, loads, "", "body")
+    msg = deserialize_message(data, StripLoads)  # the CDR layout is the message's
+    seq, error, back = messages.loads_from_msg(data)
+    assert seq == 42 and error is None
+    assert msg.sequence == 42 and msg.step == 7 and msg.time == 0.07 and msg.ok and msg.header.frame_id == "body"
     for f in ("force", "moment", "jacobian", "point"):
         assert np.array_equal(getattr(back, f), getattr(loads, f)), f
     assert back.step == 7 and back.t == 0.07 and back.linearization_error == 1.5e-11
+    assert np.array_equal(np.frombuffer(msg.force, dtype=float), messages.frames.vector_to_ros(loads.force).reshape(-1))
     # the jacobian in the message maps the message's (REP-103) motion to its loads
     dm = rng.standard_normal((n, pt.MOTION_WIDTH))
     lin_paper = np.einsum("kij,kj->ki", J, dm)
@@ -99,6 +101,14 @@ def test_strip_loads_with_jacobian_round_trip_exactly():
     lin_ros = np.einsum("kij,kj->ki", Jr, messages.motion_rows_to_ros(dm))
     assert np.allclose(lin_ros[:, :3], messages.frames.vector_to_ros(lin_paper[:, :3]), rtol=0, atol=1e-12)
     assert np.allclose(lin_ros[:, 3:], messages.frames.vector_to_ros(lin_paper[:, 3:]), rtol=0, atol=1e-12)
+    # plain loads and an error answer
+    plain = pt.StripLoads(rng.standard_normal((n, 3)), rng.standard_normal((n, 3)), linearization_error=2e-9)
+    seq, error, back = messages.loads_from_msg(messages.strip_loads(0.5, 43, 50, plain, "", "body"))
+    assert seq == 43 and back.jacobian is None and np.array_equal(back.moment, plain.moment)
+    data = messages.strip_loads(0.5, 44, 50, None, "no inflow state at step 49", "body")
+    msg = deserialize_message(data, StripLoads)
+    assert not msg.ok and msg.error == "no inflow state at step 49" and len(msg.force) == 0
+    assert messages.loads_from_msg(data) == (44, "no inflow state at step 49", None)
 
 
 def test_a_commit_with_motion_round_trips():
@@ -106,10 +116,20 @@ def test_a_commit_with_motion_round_trips():
     ev = info.evaluation
     motion = system.aero.strip_motion(ev.kin, ev.beta, ev.h_acc0)
     req = pt.LoadRequest(pt.COMMIT, 4, 0.04, 0.01, motion, ev.C_BG, {"flap": (0.1, 0.0)}, predict=True)
-    back = messages.load_request(messages.strip_motion(req, 9, "body"))
-    assert back.kind == pt.COMMIT and back.predict and back.step == 4 and back.dt == 0.01
+    from strainbeam_msgs.msg import StripMotion
+
+    data = messages.strip_motion(req, 9, "body")
+    msg = deserialize_message(data, StripMotion)  # the CDR layout is the message's
+    assert (msg.kind, msg.predict, msg.sequence, msg.step, msg.dt) == (pt.COMMIT, True, 9, 4, 0.01)
+    assert list(msg.surface_names) == ["flap"] and list(msg.deflections) == [0.1]
+    assert np.array_equal(np.frombuffer(msg.rotation, dtype=float),
+                          messages.frames.rotation_to_ros(motion.R).reshape(-1))
+    seq, back = messages.load_request(data)
+    assert seq == 9 and back.kind == pt.COMMIT and back.predict and back.step == 4 and back.dt == 0.01
     assert np.array_equal(pt.pack_motion(back.motion), pt.pack_motion(motion))
+    assert np.array_equal(back.C_BG, ev.C_BG)
     assert back.deflections == {"flap": (0.1, 0.0)}
-    bare = messages.load_request(messages.strip_motion(pt.LoadRequest(pt.COMMIT, 4, 0.04, 0.0, None, np.eye(3)),
-                                                       10, "body"))
-    assert bare.motion is None and not bare.predict
+    data = messages.strip_motion(pt.LoadRequest(pt.COMMIT, 4, 0.04, 0.0, None, np.eye(3)), 10, "body")
+    assert len(deserialize_message(data, StripMotion).rotation) == 0
+    seq, bare = messages.load_request(data)
+    assert seq == 10 and bare.motion is None and not bare.predict
