@@ -132,6 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="speeds to sweep, m/s (default 0.5 U : 1.6 U : 23 for the case's U)")
     sp.add_argument("--modes", type=_count(0), default=None, metavar="K",
                     help="modal structure with the first K modes of the case's kinds (0: full FEM)")
+    sub.add_parser("schema", help="print the JSON Schema of case files (docs/case_schema.json; for editors)")
     _add_launch(sub)
     from . import commands
     for mod in commands.modules():
@@ -634,8 +635,15 @@ def cmd_launch(args) -> int:
                   namespace=args.namespace, network=args.network)
 
 
+def cmd_schema(args) -> int:
+    from .config import json_schema_text
+
+    sys.stdout.write(json_schema_text())
+    return EXIT_OK
+
+
 COMMANDS = {"modes": cmd_modes, "static": cmd_static, "simulate": cmd_simulate, "flutter": cmd_flutter,
-            "launch": cmd_launch}
+            "launch": cmd_launch, "schema": cmd_schema}
 
 
 def _error(msg: str, code: int) -> int:

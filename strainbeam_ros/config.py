@@ -46,7 +46,7 @@ from .core.model import (
     TransientSettings,
 )
 
-__all__ = ["ConfigError", "load_case", "resolve_case_path", "apply_override", "SCHEMA"]
+__all__ = ["ConfigError", "load_case", "resolve_case_path", "apply_override", "SCHEMA", "json_schema", "key_paths"]
 
 
 class ConfigError(Exception):
@@ -149,17 +149,26 @@ def _check_resources(case: Case, file: str) -> None:
 
 
 # --------------------------------------------------------------------------------------
-# Schema of key names (values are checked by the builders below).  A dict is a mapping
-# with these fixed keys; Named(sub) a mapping with user-chosen keys; Items(sub) a list
-# of `sub`; LEAF a value (a scalar or a numeric list).
+# The schema: every key a case may have, the type and range of each value, which keys are required.
+# A Block is a mapping with these fixed keys (and its required ones); Named(sub) a mapping with
+# user-chosen keys; Items(sub) a list of `sub`; a Leaf a value, with its JSON Schema (`json_schema()`,
+# committed as docs/case_schema.json).  The builders below check the same ranges (and what JSON Schema
+# cannot say: cross-key rules, stations on the beam, names that must exist) with one-line key-path errors.
 # --------------------------------------------------------------------------------------
 
-class _Leaf:
+class Leaf:
+    def __init__(self, **json):
+        self.json = json
+
     def __repr__(self) -> str:  # pragma: no cover - debugging aid
-        return "LEAF"
+        return f"Leaf({self.json})"
 
 
-LEAF = _Leaf()
+class Block(dict):
+    def __init__(self, keys: dict, required: Iterable[str] = ()):
+        super().__init__(keys)
+        self.required = tuple(required)
+        assert set(self.required) <= set(keys), self.required
 
 
 class Named:
@@ -172,79 +181,154 @@ class Items:
         self.sub = sub
 
 
-_TIME = {"kind": LEAF, "frequency": LEAF, "phase": LEAF, "start": LEAF, "duration": LEAF}
-_STRAINS = {name: LEAF for name in STRAIN_NAMES}
-_INERTIA = {"torsion": LEAF, "flat_bending": LEAF, "edge_bending": LEAF}
-
-SCHEMA: dict = {
-    "name": LEAF,
-    "description": LEAF,
-    "structure": {
-        "boundary": LEAF,
-        "elements": LEAF,
-        "damping": LEAF,
-        "gravity": LEAF,
-        "sections": Named({
-            "stiffness": _STRAINS,
-            "stiffness_matrix": LEAF,
-            "mass": LEAF,
-            "cg": LEAF,
-            "inertia": _INERTIA,
-        }),
-        "members": Items({
-            "name": LEAF,
-            "length": LEAF,
-            "section": LEAF,
-            "elements": LEAF,
-            "root": {"position": LEAF, "sweep": LEAF, "dihedral": LEAF, "pitch": LEAF},
-            "initial_strain": LEAF,
-        }),
-    },
-    "loads": {
-        "points": Items({
-            "name": LEAF, "member": LEAF, "s": LEAF, "force": LEAF, "moment": LEAF,
-            "follower": LEAF, "time": _TIME,
-        }),
-        "distributed": Items({
-            "name": LEAF, "member": LEAF, "s_start": LEAF, "s_end": LEAF, "force": LEAF,
-            "moment": LEAF, "follower": LEAF, "time": _TIME,
-        }),
-    },
-    "static": {"load_steps": LEAF, "max_iterations": LEAF, "tolerance": LEAF, "tangent": LEAF},
-    "transient": {
-        "duration": LEAF, "dt": LEAF, "rho_inf": LEAF, "max_iterations": LEAF, "tolerance": LEAF,
-        "output_every": LEAF, "initial": LEAF, "perturbation": LEAF,
-    },
-    "modal": {"count": LEAF, "kinds": LEAF, "symmetry": LEAF, "indices": LEAF, "about": LEAF},
-    "body": {"velocity": LEAF, "angular_velocity": LEAF, "position": LEAF, "orientation": LEAF},
-    "outputs": {"tip_member": LEAF},
-    "sensors": {
-        "strain_gauges": Items({
-            "name": LEAF, "member": LEAF, "s": LEAF, "y": LEAF, "z": LEAF, "direction": LEAF, "poisson": LEAF,
-            "noise_sigma": LEAF, "bias": LEAF, "sample_rate": LEAF, "filter_cutoff": LEAF, "quantization": LEAF,
-            "delay": LEAF, "seed": LEAF,
-        }),
-    },
-    "aero": {
-        "speed": LEAF, "density": LEAF, "altitude": LEAF, "chord": LEAF, "reference_axis": LEAF,
-        "members": LEAF, "inflow_states": LEAF,
-        "control_surfaces": Items({
-            "name": LEAF, "member": LEAF, "s_start": LEAF, "s_end": LEAF, "hinge": LEAF,
-            "deflection": LEAF, "min_deflection": LEAF, "max_deflection": LEAF,
-        }),
-        "gust": {"amplitude": LEAF, "length": LEAF, "start": LEAF},
-        "turbulence": {"sigma": LEAF, "length_scale": LEAF, "seed": LEAF, "sample_dt": LEAF},
-        "tip_loss": LEAF,
-        "wind_input": LEAF,
-    },
-}
-
 BOUNDARIES = ("clamped", "free")
 TIME_KINDS = ("constant", "sine", "step", "ramp")
 SYMMETRIES = ("any", "symmetric", "antisymmetric")
 ABOUTS = ("undeformed", "deformed")
 TANGENTS = ("full", "constant")
 INITIALS = ("rest", "static")
+DIRECTIONS = ("axial", "+45", "-45")
+GAUGE_NAME = r"^[A-Za-z][A-Za-z0-9_]*$"
+
+
+def _vec(n: int) -> Leaf:
+    return Leaf(type="array", items={"type": "number"}, minItems=n, maxItems=n)
+
+
+NUM = Leaf(type="number")
+POS = Leaf(type="number", exclusiveMinimum=0)
+NONNEG = Leaf(type="number", minimum=0)
+INT1 = Leaf(type="integer", minimum=1)
+INT0 = Leaf(type="integer", minimum=0)
+STR = Leaf(type="string")
+BOOL = Leaf(type="boolean")
+VEC2, VEC3, VEC4 = _vec(2), _vec(3), _vec(4)
+STATION = Leaf(anyOf=[{"type": "number", "minimum": 0}, {"const": "tip"}])  # arc length from the root, or "tip"
+LEAF = STR  # kept for callers of the key-only schema
+
+
+def _enum(values) -> Leaf:
+    return Leaf(type="string", enum=list(values))
+
+
+_TIME = Block({"kind": _enum(TIME_KINDS), "frequency": NUM, "phase": NUM, "start": NUM, "duration": NONNEG})
+_STRAINS = Block({name: POS for name in STRAIN_NAMES}, required=STRAIN_NAMES)
+_INERTIA = Block({"torsion": NONNEG, "flat_bending": NONNEG, "edge_bending": NONNEG})
+
+SCHEMA: Block = Block({
+    "name": Leaf(type="string", minLength=1),
+    "description": STR,
+    "structure": Block({
+        "boundary": _enum(BOUNDARIES),
+        "elements": INT1,
+        "damping": NONNEG,
+        "gravity": VEC3,
+        "sections": Named(Block({
+            "stiffness": _STRAINS,
+            "stiffness_matrix": Leaf(type="array", items=VEC4.json, minItems=4, maxItems=4),
+            "mass": POS,
+            "cg": VEC2,
+            "inertia": _INERTIA,
+        }, required=("mass",))),
+        "members": Items(Block({
+            "name": STR,
+            "length": POS,
+            "section": STR,
+            "elements": INT1,
+            "root": Block({"position": VEC3, "sweep": NUM, "dihedral": NUM, "pitch": NUM}),
+            "initial_strain": VEC4,
+        }, required=("name", "length", "section"))),
+    }, required=("sections", "members")),
+    "loads": Block({
+        "points": Items(Block({
+            "name": STR, "member": STR, "s": STATION, "force": VEC3, "moment": VEC3,
+            "follower": BOOL, "time": _TIME,
+        }, required=("s",))),
+        "distributed": Items(Block({
+            "name": STR, "member": STR, "s_start": STATION, "s_end": STATION, "force": VEC3,
+            "moment": VEC3, "follower": BOOL, "time": _TIME,
+        })),
+    }),
+    "static": Block({"load_steps": INT1, "max_iterations": INT1, "tolerance": POS, "tangent": _enum(TANGENTS)}),
+    "transient": Block({
+        "duration": POS, "dt": POS, "rho_inf": Leaf(type="number", minimum=0, maximum=1), "max_iterations": INT1,
+        "tolerance": POS, "output_every": INT1, "initial": _enum(INITIALS), "perturbation": NUM,
+    }),
+    "modal": Block({
+        "count": Leaf(anyOf=[{"type": "integer", "minimum": 1}, {"type": "null"}]),
+        "kinds": Leaf(type="array", items={"type": "string", "enum": list(STRAIN_NAMES)}),
+        "symmetry": _enum(SYMMETRIES),
+        "indices": Leaf(type="array", items={"type": "integer", "minimum": 1}),
+        "about": _enum(ABOUTS),
+    }),
+    "body": Block({"velocity": VEC3, "angular_velocity": VEC3, "position": VEC3, "orientation": VEC4}),
+    "outputs": Block({"tip_member": STR}),
+    "sensors": Block({
+        "strain_gauges": Items(Block({
+            "name": Leaf(type="string", pattern=GAUGE_NAME), "member": STR, "s": STATION, "y": NUM, "z": NUM,
+            "direction": _enum(DIRECTIONS), "poisson": Leaf(type="number", minimum=0, maximum=0.5),
+            "noise_sigma": NONNEG, "bias": NUM, "sample_rate": NONNEG, "filter_cutoff": NONNEG,
+            "quantization": NONNEG, "delay": NONNEG, "seed": INT0,
+        }, required=("name", "s"))),
+    }),
+    "aero": Block({
+        "speed": POS, "density": POS, "altitude": Leaf(type="number", minimum=0, maximum=32000), "chord": POS,
+        "reference_axis": Leaf(type="number", minimum=0, maximum=1),
+        "members": Leaf(type="array", items={"type": "string"}),
+        "inflow_states": Leaf(type="integer", minimum=1, maximum=10),
+        "control_surfaces": Items(Block({
+            "name": STR, "member": STR, "s_start": STATION, "s_end": STATION,
+            "hinge": Leaf(type="number", exclusiveMinimum=0, exclusiveMaximum=1),
+            "deflection": NUM, "min_deflection": NUM, "max_deflection": NUM,
+        }, required=("name", "hinge"))),
+        "gust": Block({"amplitude": NUM, "length": POS, "start": NUM}),
+        "turbulence": Block({"sigma": NONNEG, "length_scale": POS, "seed": INT0, "sample_dt": POS}),
+        "tip_loss": BOOL,
+        "wind_input": BOOL,
+    }, required=("speed", "chord")),
+}, required=("name", "structure"))
+
+def json_schema() -> dict:
+    """The JSON Schema (draft 2020-12) of a case file, from SCHEMA: what an editor checks as you type."""
+    def node(sch) -> dict:
+        if isinstance(sch, Leaf):
+            return dict(sch.json)
+        if isinstance(sch, Named):
+            return {"type": "object", "minProperties": 1, "additionalProperties": node(sch.sub)}
+        if isinstance(sch, Items):
+            return {"type": "array", "items": node(sch.sub)}
+        out = {"type": "object", "properties": {k: node(v) for k, v in sch.items()}, "additionalProperties": False}
+        if sch.required:
+            out["required"] = list(sch.required)
+        return out
+
+    doc = {"$schema": "https://json-schema.org/draft/2020-12/schema",
+           "title": "strainbeam_ros case file",
+           "description": "A case of the strain-based beam (docs/case_schema.md); generated from "
+                          "strainbeam_ros/config.py SCHEMA by `strainbeam schema`. Cross-key rules (exactly one of "
+                          "stiffness/stiffness_matrix or density/altitude, stations on the beam, names that must "
+                          "exist) are checked by the loader only.",
+           **node(SCHEMA)}
+    doc["properties"]["structure"]["properties"]["members"]["minItems"] = 1  # "needs at least one member"
+    return doc
+
+
+def key_paths(sch=None, prefix: str = "") -> list[str]:
+    """Every key path of the schema, `*` standing for a list index or a user-chosen name."""
+    sch = SCHEMA if sch is None else sch
+    if isinstance(sch, Leaf):
+        return [prefix] if prefix else []
+    if isinstance(sch, (Named, Items)):
+        return key_paths(sch.sub, f"{prefix}.*" if prefix else "*")
+    out = []
+    for k, v in sch.items():
+        p = f"{prefix}.{k}" if prefix else k
+        out.append(p)
+        if not isinstance(v, Leaf):
+            out += key_paths(v, p)
+    return out
+
+
 DEFAULT_ELEMENTS = 10
 
 
@@ -392,10 +476,11 @@ def apply_override(tree: dict, assignment: str, file: str) -> None:
                 node[part] = value
                 return
             schema, node = schema.sub, node[part]
-        elif isinstance(schema, Items) or schema is LEAF:
+        elif isinstance(schema, (Items, Leaf)):
+            leaf = isinstance(schema, Leaf)
             if not isinstance(node, list):
-                what = "unknown key (from --set)" if schema is LEAF else "is not a list"
-                raise ConfigError(file, here if schema is LEAF else ".".join(parts[:i]), what)
+                what = "unknown key (from --set)" if leaf else "is not a list"
+                raise ConfigError(file, here if leaf else ".".join(parts[:i]), what)
             if not re.fullmatch(r"\d+", part):
                 raise ConfigError(file, here, "list entries are addressed by a 0-based index (from --set)")
             idx = int(part)
@@ -404,7 +489,7 @@ def apply_override(tree: dict, assignment: str, file: str) -> None:
             if last:
                 node[idx] = value
                 return
-            if schema is LEAF:
+            if leaf:
                 raise ConfigError(file, ".".join(parts[: i + 2]), "unknown key (from --set)")
             schema, node = schema.sub, node[idx]
         else:  # pragma: no cover - schema construction error
@@ -425,7 +510,8 @@ class _V:
         return ConfigError(self.file, key, msg)
 
     # structure ------------------------------------------------------------------------
-    def mapping(self, value, key: str, schema: dict, required: Iterable[str] = ()) -> dict:
+    def mapping(self, value, key: str, schema: dict) -> dict:
+        required = getattr(schema, "required", ())
         if value is None:
             value = {}
         if not isinstance(value, dict):
@@ -511,14 +597,14 @@ class _V:
 
     # the case -------------------------------------------------------------------------
     def section(self, raw, key: str) -> Section:
-        raw = self.mapping(raw, key, SCHEMA["structure"]["sections"].sub, required=("mass",))
+        raw = self.mapping(raw, key, SCHEMA["structure"]["sections"].sub)
         has_d = raw.get("stiffness") is not None
         has_m = raw.get("stiffness_matrix") is not None
         if has_d == has_m:
             raise self.err(_join(key, "stiffness"), "give exactly one of stiffness or stiffness_matrix")
         if has_d:
             sk = _join(key, "stiffness")
-            d = self.mapping(raw["stiffness"], sk, _STRAINS, required=STRAIN_NAMES)
+            d = self.mapping(raw["stiffness"], sk, _STRAINS)
             K = np.diag([self.number(d[n], f"{sk}.{n}", positive=True) for n in STRAIN_NAMES])
         else:
             sk = _join(key, "stiffness_matrix")
@@ -546,8 +632,7 @@ class _V:
         return Section(stiffness=K, mass=mass, cg=cg, inertia=inertia)
 
     def member(self, raw, key: str, sections: dict, elements_all: int | None) -> Member:
-        raw = self.mapping(raw, key, SCHEMA["structure"]["members"].sub,
-                           required=("name", "length", "section"))
+        raw = self.mapping(raw, key, SCHEMA["structure"]["members"].sub)
         name = self.string(raw["name"], _join(key, "name"))
         length = self.number(raw["length"], _join(key, "length"), positive=True)
         sec = self.string(raw["section"], _join(key, "section"))
@@ -605,14 +690,14 @@ class _V:
     def case(self, tree) -> Case:
         if tree is None:
             raise ConfigError(self.file, "", "the case file is empty")
-        top = self.mapping(tree, "", SCHEMA, required=("name", "structure"))
+        top = self.mapping(tree, "", SCHEMA)
         name = self.string(top["name"], "name")
         if not name.strip():
             raise self.err("name", "must not be empty")
         description = self.string(top.get("description"), "description", "")
 
         # structure
-        st = self.mapping(top["structure"], "structure", SCHEMA["structure"], required=("sections", "members"))
+        st = self.mapping(top["structure"], "structure", SCHEMA["structure"])
         boundary = self.choice(st.get("boundary"), "structure.boundary", BOUNDARIES, "clamped")
         elements_all = None
         if st.get("elements") is not None:
@@ -643,7 +728,7 @@ class _V:
         points = []
         for i, raw in enumerate(self.list_of(loads.get("points"), "loads.points")):
             k = f"loads.points.{i}"
-            raw = self.mapping(raw, k, SCHEMA["loads"]["points"].sub, required=("s",))
+            raw = self.mapping(raw, k, SCHEMA["loads"]["points"].sub)
             mi = self.member_ref(raw.get("member"), f"{k}.member", members)
             points.append(PointLoad(
                 name=self.string(raw.get("name"), f"{k}.name", f"point{i}"),
@@ -754,9 +839,9 @@ class _V:
         out, names = [], set()
         for i, g in enumerate(self.list_of(raw.get("strain_gauges"), "sensors.strain_gauges")):
             k = f"sensors.strain_gauges.{i}"
-            g = self.mapping(g, k, SCHEMA["sensors"]["strain_gauges"].sub, required=("name", "s"))
+            g = self.mapping(g, k, SCHEMA["sensors"]["strain_gauges"].sub)
             name = self.string(g["name"], f"{k}.name")
-            if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name):
+            if not re.fullmatch(GAUGE_NAME.strip("^$"), name):
                 raise self.err(f"{k}.name", f"must be a valid ROS name token (letters, digits, _), got {name!r}")
             if name in names:
                 raise self.err(f"{k}.name", f"duplicate gauge name {name!r}")
@@ -765,7 +850,7 @@ class _V:
             out.append(GaugeSpec(
                 name=name, member=mi, s=self.station(g.get("s"), f"{k}.s", members[mi]),
                 y=self.number(g.get("y"), f"{k}.y", 0.0), z=self.number(g.get("z"), f"{k}.z", 0.0),
-                direction=self.choice(g.get("direction"), f"{k}.direction", ("axial", "+45", "-45"), "axial"),
+                direction=self.choice(g.get("direction"), f"{k}.direction", DIRECTIONS, "axial"),
                 poisson=self.number(g.get("poisson"), f"{k}.poisson", 0.3, lo=0.0, hi=0.5),
                 noise_sigma=self.number(g.get("noise_sigma"), f"{k}.noise_sigma", 0.0, nonneg=True),
                 bias=self.number(g.get("bias"), f"{k}.bias", 0.0),
@@ -778,7 +863,7 @@ class _V:
         return tuple(out)
 
     def aero(self, raw, members: list[Member]) -> Aero:
-        raw = self.mapping(raw, "aero", SCHEMA["aero"], required=("speed", "chord"))
+        raw = self.mapping(raw, "aero", SCHEMA["aero"])
         speed = self.number(raw["speed"], "aero.speed")
         if not speed > 0:
             raise self.err("aero.speed", f"must be positive when aerodynamics is on, got {_fmt(speed)}")
@@ -804,7 +889,7 @@ class _V:
         surfaces = []
         for i, cr in enumerate(self.list_of(raw.get("control_surfaces"), "aero.control_surfaces")):
             k = f"aero.control_surfaces.{i}"
-            cr = self.mapping(cr, k, SCHEMA["aero"]["control_surfaces"].sub, required=("name", "hinge"))
+            cr = self.mapping(cr, k, SCHEMA["aero"]["control_surfaces"].sub)
             mi = self.member_ref(cr.get("member"), f"{k}.member", members)
             if mi not in lifting:
                 raise self.err(f"{k}.member", f"member {members[mi].name!r} is not a lifting member (aero.members)")
@@ -940,3 +1025,16 @@ def load_case(path: str | os.PathLike, overrides: Iterable[str] = ()) -> Case:
     if not tree:
         raise ConfigError(file, "", "the case file is empty")
     return _V(file).case(tree)
+
+
+def json_schema_text() -> str:
+    """docs/case_schema.json as committed: json_schema(), indented, with a final newline."""
+    import json
+
+    return json.dumps(json_schema(), indent=2) + "\n"
+
+
+if __name__ == "__main__":  # python -m strainbeam_ros.config --json-schema
+    if sys.argv[1:] != ["--json-schema"]:
+        sys.exit("usage: python -m strainbeam_ros.config --json-schema")
+    sys.stdout.write(json_schema_text())
