@@ -244,6 +244,14 @@ class WorkRecord:
         from .step.s6_run import work_step
         from .system import step_inputs_arrays
         system = self.system
+        n = system.nq + system.n_body
+        if not (system.asm.point_loads or system.asm.distributed_loads or system.asm.structure.damping
+                or (inputs and inputs.get("applied_loads"))):
+            # nothing does work this step: keep only the rates (a load may come with the next)
+            self.ws[2:2 + 2 * n] = 0.0
+            self.ws[2 + 2 * n:2 + 2 * n + system.nq] = s.qd
+            self.ws[2 + 2 * n + system.nq:] = np.asarray(s.u, float)[:system.n_body]
+            return
         if ev is None:
             ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False, inputs=inputs)
         L, Sy, _, _ = system._arrays

@@ -164,8 +164,9 @@ def test_free_fall_trades_gravity_potential_for_kinetic_energy():
     assert np.abs(bal - bal[0]).max() < 1e-9 * abs(bal[0])
 
 
-def test_block_and_per_step_runs_record_the_same_invariants():
-    c = case("free_beam_6m", "structure.gravity=[0,0,-9.81]")
+@pytest.mark.parametrize("loads", ["loads.points=[]", "structure.damping=1e-4"])
+def test_block_and_per_step_runs_record_the_same_invariants(loads):
+    c = case("free_beam_6m", "structure.gravity=[0,0,-9.81]", loads)
     c = dataclasses.replace(c, body=BodyInitial(angular_velocity=(0.3, 0.2, 0.1)),
                             transient=dataclasses.replace(c.transient, duration=0.02))
     system, _, _ = solvers.build_system(c)
