@@ -50,32 +50,29 @@ def rotation_to_ros(R: np.ndarray) -> np.ndarray:
 def quaternion_xyzw(R: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotation matrices -> (..., 4) unit quaternions (x, y, z, w), w >= 0.
 
-    Shepperd's method, vectorized: per matrix the largest of (trace, R_xx, R_yy, R_zz) picks the
-    well-conditioned formula, so no branch divides by a small number."""
+    Shepperd's method: per matrix the largest of (trace, R_xx, R_yy, R_zz) picks which of the four
+    vectors 4 q_c q (q_c the largest component) to normalize, so nothing divides by a small number.
+    All four are formed for every matrix at once (a few whole-array operations: this runs for every
+    node at every published step)."""
     R = np.asarray(R, float)
     m = R.reshape(-1, 3, 3)
     n = m.shape[0]
-    d = np.stack([m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2], m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
-    case = np.argmax(d, axis=1)
-    out = np.empty((n, 4))
-    for c in range(4):
-        k = np.nonzero(case == c)[0]
-        if not k.size:
-            continue
-        a = m[k]
-        if c == 0:
-            s = 2.0 * np.sqrt(1.0 + d[k, 0])
-            q = [(a[:, 2, 1] - a[:, 1, 2]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s, (a[:, 1, 0] - a[:, 0, 1]) / s, 0.25 * s]
-        elif c == 1:
-            s = 2.0 * np.sqrt(1.0 + a[:, 0, 0] - a[:, 1, 1] - a[:, 2, 2])
-            q = [0.25 * s, (a[:, 0, 1] + a[:, 1, 0]) / s, (a[:, 0, 2] + a[:, 2, 0]) / s, (a[:, 2, 1] - a[:, 1, 2]) / s]
-        elif c == 2:
-            s = 2.0 * np.sqrt(1.0 + a[:, 1, 1] - a[:, 0, 0] - a[:, 2, 2])
-            q = [(a[:, 0, 1] + a[:, 1, 0]) / s, 0.25 * s, (a[:, 1, 2] + a[:, 2, 1]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s]
-        else:
-            s = 2.0 * np.sqrt(1.0 + a[:, 2, 2] - a[:, 0, 0] - a[:, 1, 1])
-            q = [(a[:, 0, 2] + a[:, 2, 0]) / s, (a[:, 1, 2] + a[:, 2, 1]) / s, 0.25 * s, (a[:, 1, 0] - a[:, 0, 1]) / s]
-        out[k] = np.stack(q, axis=1)
+    f = m.reshape(n, 9).T  # rows r00 r01 r02 r10 r11 r12 r20 r21 r22
+    d = f[[0, 0, 4, 8]]
+    d[0] += f[4] + f[8]  # (trace, r00, r11, r22)
+    V = np.empty((4, 4, n))  # case, component, matrix
+    V[0, 0] = V[1, 3] = f[7] - f[5]
+    V[0, 1] = V[2, 3] = f[2] - f[6]
+    V[0, 2] = V[3, 3] = f[3] - f[1]
+    V[1, 1] = V[2, 0] = f[1] + f[3]
+    V[1, 2] = V[3, 0] = f[2] + f[6]
+    V[2, 2] = V[3, 1] = f[5] + f[7]
+    V[0, 3] = 1.0 + d[0]
+    V[1, 0] = 1.0 + 2.0 * d[1] - d[0]
+    V[2, 1] = 1.0 + 2.0 * d[2] - d[0]
+    V[3, 2] = 1.0 + 2.0 * d[3] - d[0]
+    out = V[np.argmax(d, axis=0), :, np.arange(n)]  # (n, 4)
+    out /= np.sqrt(np.einsum("ij,ij->i", out, out))[:, None]
     out[out[:, 3] < 0] *= -1.0
     return out.reshape(R.shape[:-2] + (4,))
 
