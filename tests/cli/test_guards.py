@@ -250,3 +250,16 @@ def test_case_guard_in_a_real_process(repo_root, tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and r.stderr == (f"strainbeam: error: {fifo}: is a FIFO, not a case file "
                                               f"(case files are regular files)\n")
+
+
+@pytest.mark.parametrize("command", [["bag", "info"], ["view", "--save", "x.rrd"], ["plot", "--out", "p"]],
+                         ids=["bag-info", "view", "plot"])
+def test_fifo_in_a_bag_folder_is_refused_without_blocking(repo_root, tmp_path, command):
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    os.mkfifo(bag / "bag_0.mcap")  # before: `bag info` opened it and waited for a writer forever
+    argv = command[:1] + [str(bag)] + command[1:] if command[0] != "bag" else command + [str(bag)]
+    r = subprocess.run([sys.executable, "-m", "strainbeam_ros.cli", *argv], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=120)
+    line = one_line(r.returncode, r.stderr, 2)
+    assert line.endswith(f"{bag / 'bag_0.mcap'}: is not a regular file, not a bag file")

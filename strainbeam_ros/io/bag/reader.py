@@ -141,6 +141,9 @@ def bag_files(path) -> tuple[list[Path], list[str]]:
     if not files:
         raise BagReadError(f"{p}: expected one .mcap file (or a split bag's <name>_<N>.mcap files) in the bag "
                            f"folder, found none")
+    odd = next((f for f in files if not f.is_file()), None)
+    if odd is not None:  # a FIFO or a device would block the reader or never end
+        raise BagReadError(f"{odd}: is not a regular file, not a bag file")
     return files, []
 
 
