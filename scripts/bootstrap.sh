@@ -46,7 +46,7 @@ compute_stamp() {
 is_fresh() {
     [[ "${BOOTSTRAP_FORCE:-0}" != 1 ]] || return 1
     [[ -x "$VENV/bin/python" && -e "$VENV/bin/strainbeam" && -f "$STAMP" ]] || return 1
-    [[ -f "$VENV/share/strainbeam_msgs/package.xml" ]] || return 1
+    [[ -f "$VENV/share/strainbeam_msgs/package.xml" && -f "$VENV/share/tf2_msgs/package.xml" ]] || return 1
     [[ "$(<"$STAMP")" == "$WANT" ]]
 }
 
@@ -58,35 +58,44 @@ is_fresh() {
 # workaround for the wheels' bogus /opt/python/cp311-cp311/include/python3.11
 # include path. Afterwards no environment variables are needed at run time.
 # --------------------------------------------------------------------------
-BUILD_DIR="$ROOT/build/msg_defs"
-BUILD_LOG="$ROOT/build/msg_defs.log"
+# The interface packages, in build order: tf2_msgs (TFMessage only, not among the wheels) and
+# strainbeam_msgs; each is its own CMake project with its own build tree and log.
+INTERFACE_PACKAGES=("tf2_msgs:$MSG_DIR/tf2_msgs" "strainbeam_msgs:$MSG_DIR")
 
-build_interfaces() {
-    log "building msg_defs/ (strainbeam_msgs) into $VENV (about 20 s)"
+build_interface() {
+    local name="$1" src="$2"
+    local build_dir="$ROOT/build/msg_defs-$name" build_log="$ROOT/build/msg_defs-$name.log"
+    log "building $src/ ($name) into $VENV"
     # Fresh build tree: the venv was just recreated, and a cache from another
     # checkout/venv path would make CMake refuse to configure.
-    rm -rf "$BUILD_DIR" "$BUILD_LOG"
+    rm -rf "$build_dir" "$build_log"
     mkdir -p "$ROOT/build"
     local rc=0
     (
         # Build only against the venv, not against a ROS sourced in the shell.
         unset AMENT_PREFIX_PATH CMAKE_PREFIX_PATH COLCON_PREFIX_PATH PYTHONPATH
         # (set -e does not apply inside an `|| rc=$?` list: chain with &&.)
-        cmake -S "$ROOT/$MSG_DIR" -B "$BUILD_DIR" \
+        cmake -S "$ROOT/$src" -B "$build_dir" \
             -DCMAKE_PREFIX_PATH="$VENV" -DCMAKE_INSTALL_PREFIX="$VENV" \
             -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF &&
-            cmake --build "$BUILD_DIR" -j2 &&
-            cmake --install "$BUILD_DIR"
-    ) >"$BUILD_LOG" 2>&1 || rc=$?
+            cmake --build "$build_dir" -j2 &&
+            cmake --install "$build_dir"
+    ) >"$build_log" 2>&1 || rc=$?
     if [[ "${BOOTSTRAP_VERBOSE:-0}" == 1 || $rc != 0 ]]; then
-        cat "$BUILD_LOG" >&2
+        cat "$build_log" >&2
     fi
-    [[ $rc == 0 ]] || die "building msg_defs/ failed (exit $rc); log above and in $BUILD_LOG"
+    [[ $rc == 0 ]] || die "building $src/ failed (exit $rc); log above and in $build_log"
+}
 
+build_interfaces() {
+    local entry
+    for entry in "${INTERFACE_PACKAGES[@]}"; do
+        build_interface "${entry%%:*}" "${entry#*:}"
+    done
     # Must work from the bare venv interpreter, without any ROS environment.
     env -u AMENT_PREFIX_PATH -u PYTHONPATH -u LD_LIBRARY_PATH \
-        "$VENV/bin/python" -c "import strainbeam_msgs.msg, strainbeam_msgs.srv" >&2 \
-        || die "strainbeam_msgs built but '$VENV/bin/python -c \"import strainbeam_msgs.msg, strainbeam_msgs.srv\"' fails"
+        "$VENV/bin/python" -c "import strainbeam_msgs.msg, strainbeam_msgs.srv, tf2_msgs.msg" >&2 \
+        || die "interfaces built but '$VENV/bin/python -c \"import strainbeam_msgs.msg, strainbeam_msgs.srv, tf2_msgs.msg\"' fails"
 }
 # --------------------------------------------------------------------------
 
