@@ -126,7 +126,7 @@ def bag_files(path) -> tuple[list[Path], list[str]]:
             raise BagReadError(f"{p}: {SQLITE_UNSUPPORTED}")
         return [p], []
     if not p.is_dir():
-        raise BagReadError(f"no bag at {p}")
+        raise BagReadError(f"{p}: is not a regular file, not a bag file" if p.exists() else f"no bag at {p}")
     info = _metadata(p)
     _check_storage(p, info)
     listed = (info or {}).get("relative_file_paths") or []
