@@ -234,3 +234,132 @@ def test_the_json_schema_and_the_loader_accept_the_same_values(key, value):
     _put(tree, key, value)
     assert validate(tree) == []
     _V("case.yaml").case(tree)
+
+
+# ---------------------------------------------------------------- every leaf, systematically
+
+def _full_tree() -> dict:
+    """A case with every block: the flap case plus loads, modal, body and outputs entries."""
+    tree = load_tree(REPO / "config" / "cases" / "hale_wing_flap.yaml")
+    tree["loads"] = {"points": [{"s": "tip", "force": [0, 0, 1]}],
+                     "distributed": [{"s_start": 0.0, "s_end": 16.0, "force": [0, 0, 1]}]}
+    tree["modal"] = {"count": 4}
+    tree["body"] = {}
+    tree["outputs"] = {"tip_member": "wing"}
+    return tree
+
+
+def _leaves(sch=None, prefix=""):
+    """(path with `*` for list entries / names, Leaf) of every value of the schema."""
+    from strainbeam_ros.config import SCHEMA, Items, Leaf, Named
+
+    sch = SCHEMA if sch is None else sch
+    if isinstance(sch, Leaf):
+        yield prefix, sch
+    elif isinstance(sch, (Items, Named)):
+        yield from _leaves(sch.sub, f"{prefix}.*")
+    else:
+        for k, v in sch.items():
+            yield from _leaves(v, f"{prefix}.{k}" if prefix else k)
+
+
+def _violations(js: dict) -> list:
+    """Values that break one rule of a leaf's JSON Schema (a wrong type, a bound, a pattern)."""
+    t = js.get("type")
+    out = []
+    if t in ("number", "integer"):
+        out += ["x", True]
+        if t == "integer":
+            out.append(1.5)
+        if "minimum" in js:
+            out.append(js["minimum"] - 1)
+        if "exclusiveMinimum" in js:
+            out.append(js["exclusiveMinimum"])
+        if "maximum" in js:
+            out.append(js["maximum"] + 1)
+        if "exclusiveMaximum" in js:
+            out.append(js["exclusiveMaximum"])
+    elif t == "string":
+        out += [5]
+        if "enum" in js:
+            out.append("zzz")
+        if "pattern" in js:
+            out.append("1bad")
+    elif t == "boolean":
+        out += [1, "yes"]
+    elif t == "array":
+        n = js.get("minItems")
+        out += ["x"]
+        if n is not None:
+            out += [[0.0] * (n + 1)]
+        item_t = js.get("items", {}).get("type")
+        out.append([{"a": 1}] * (n or 1) if item_t else ["x"])
+    elif "anyOf" in js:
+        out += ["root", -1] if any(s.get("const") == "tip" for s in js["anyOf"]) else [0, "x"]
+    return out
+
+
+# the loader judges these together with another key: leave that one out before breaking this one
+_EXCLUSIVE = {"structure.sections.*.stiffness_matrix": "structure.sections.*.stiffness", "aero.density": "aero.altitude"}
+_BASE_VALUE = {"structure.sections.*.stiffness_matrix": [[1e8, 0, 0, 0], [0, 1e4, 0, 0], [0, 0, 2e4, 0], [0, 0, 0, 4e6]],
+               "aero.density": 0.0889}
+
+
+def _concrete(tree: dict, path: str) -> str:
+    """The path with `*` replaced by the first entry (list index 0, the first section name)."""
+    node, parts = tree, []
+    for p in path.split("."):
+        if p == "*":
+            p = "0" if isinstance(node, list) else next(iter(node))
+        parts.append(p)
+        node = node[int(p)] if isinstance(node, list) else node.get(p, {})
+    return ".".join(parts)
+
+
+def _leaf_cases():
+    for path, leaf in _leaves():
+        for v in _violations(leaf.json):
+            yield pytest.param(path, leaf.json, v, id=f"{path}={v!r}")
+
+
+@pytest.mark.parametrize("path, js, value", list(_leaf_cases()))
+def test_every_leaf_rule_of_the_json_schema_is_the_loaders(path, js, value):
+    """For every value of the schema and every rule its JSON Schema states, a value breaking that rule is
+    rejected by both, and the loader's one-line error names that key (or an entry of it)."""
+    tree = copy.deepcopy(_full_tree())
+    if path in _EXCLUSIVE:
+        _put(tree, _concrete(tree, _EXCLUSIVE[path]), _DELETE)
+        _put(tree, _concrete(tree, path), copy.deepcopy(_BASE_VALUE[path]))
+        assert validate(tree) == []
+        _V("case.yaml").case(tree)
+    key = _concrete(tree, path)
+    _put(tree, key, value)
+    assert validate(tree), f"the JSON Schema accepts {key}={value!r}"
+    with pytest.raises(ConfigError) as e:
+        _V("case.yaml").case(tree)
+    assert e.value.key == key or e.value.key.startswith(key + "."), (key, str(e.value))
+
+
+def test_the_full_tree_is_valid_for_both():
+    tree = _full_tree()
+    assert validate(tree) == []
+    _V("case.yaml").case(tree)
+    assert {p for p, _ in _leaves()} == {p for p in key_paths() if not any(
+        q.startswith(p + ".") for q in key_paths())}
+
+
+def _edge_cases():
+    for path, leaf in _leaves():
+        js = leaf.json
+        for bound in ("minimum", "maximum"):
+            if bound in js and js.get("type") in ("number", "integer"):
+                yield pytest.param(path, js[bound], id=f"{path}={js[bound]!r}")
+
+
+@pytest.mark.parametrize("path, value", list(_edge_cases()))
+def test_every_inclusive_bound_of_the_json_schema_is_accepted_by_the_loader(path, value):
+    """The other direction: a JSON Schema looser than the loader would let an editor pass what loading refuses."""
+    tree = copy.deepcopy(_full_tree())
+    _put(tree, _concrete(tree, path), value)
+    assert validate(tree) == []
+    _V("case.yaml").case(tree)
