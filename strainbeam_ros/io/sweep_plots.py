@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 DPI = 100
-_FIXED = ("point", "hash", "kind", "status", "error", "wall_time_s", "worker", "speeds")
+_FIXED = ("point", "hash", "kind", "status", "error", "wall_time_s", "cpu_time_s", "worker", "speeds")
 
 
 class SweepPlotError(Exception):

@@ -165,8 +165,8 @@ RUNNERS = {"modes": _modes, "static": _static, "flutter": _flutter, "simulate": 
 
 def run_point(task: dict) -> dict:
     """{"hash", "kind", "options", "case_yaml", "keep"} -> a row: figures, status ("ok" / "failed"),
-    error, wall_time_s, worker (host:pid) and, with keep, "kept" (arrays of the full output)."""
-    t0 = time.perf_counter()
+    error, wall_time_s, cpu_time_s, worker (host:pid) and, with keep, "kept" (arrays of the full output)."""
+    t0, c0 = time.perf_counter(), time.process_time()
     row = {"hash": task["hash"], "status": "ok", "error": None}
     kept = None
     try:
@@ -183,6 +183,7 @@ def run_point(task: dict) -> dict:
         row.update(status="failed", error=f"{type(e).__name__}: {msg} ({os.path.basename(where.filename)}:"
                                           f"{where.lineno})")
     row["wall_time_s"] = time.perf_counter() - t0
+    row["cpu_time_s"] = time.process_time() - c0  # below wall_time_s when the worker shares its core
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     if kept is not None:
         row["kept"] = kept

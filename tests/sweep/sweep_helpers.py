@@ -18,4 +18,4 @@ def write_spec(path: Path, text: str) -> Path:
 
 def figures(rows):
     """The rows without what depends on where and how fast a point ran."""
-    return [{k: v for k, v in r.items() if k not in ("wall_time_s", "worker")} for r in rows]
+    return [{k: v for k, v in r.items() if k not in ("wall_time_s", "cpu_time_s", "worker")} for r in rows]

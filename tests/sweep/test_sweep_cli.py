@@ -36,7 +36,7 @@ def test_runs_that_are_not_sweeps_import_no_dask_nor_pyarrow():
 
 
 def test_failed_points_exit_3_with_one_line_and_plot_draws_the_rest(tmp_path, external_cluster):
-    addr, _ = external_cluster
+    addr, _, _ = external_cluster
     f = write_spec(tmp_path / "s.yaml", """
 name: boundary_and_elements
 case: cantilever_1m

@@ -1,6 +1,7 @@
 """The same sweep on an existing cluster (`dask scheduler` + 2 `dask worker` processes started here, all on
 127.0.0.1): identical results to the LocalCluster, through `strainbeam sweep --scheduler`; a worker
-SIGKILLed while it holds a point: every point still completes, the lost one on another process."""
+SIGKILLed while it holds a point (the sweep connected through the scheduler file): every point still
+completes, the lost one on another process."""
 from __future__ import annotations
 
 import os
@@ -28,7 +29,7 @@ def _cli(*argv, timeout=600):
 
 
 def test_an_external_scheduler_gives_the_local_clusters_results(tmp_path, local_client, external_cluster):
-    addr, _ = external_cluster
+    addr, _, _ = external_cluster
     f = write_spec(tmp_path / "fl.yaml", FLUTTER)
     runner.run_sweep(load_spec(f), tmp_path / "local", local_client[0])
     r = _cli(str(f), "--scheduler", addr, "--out", str(tmp_path / "ext"))
@@ -53,7 +54,7 @@ def _wait(pred, timeout, what):
 
 
 def test_a_worker_killed_mid_sweep_loses_no_point(tmp_path, external_cluster):
-    addr, client = external_cluster
+    _, sched_file, client = external_cluster
     client.wait_for_workers(2, timeout=180)
     f = write_spec(tmp_path / "sim.yaml", """
 case: hale_wing_aero
@@ -63,8 +64,8 @@ parameters: [{key: aero.turbulence.seed, values: [1, 2, 3, 4]}]
 """)
     spec = load_spec(f)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "strainbeam_ros.cli", "sweep", str(f), "--scheduler", addr,
-                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen([sys.executable, "-m", "strainbeam_ros.cli", "sweep", str(f), "--scheduler-file",
+                             str(sched_file), "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
     try:
         def holding():

@@ -172,14 +172,17 @@ def test_exceedance_curve_is_the_weibull_plotting_position():
     assert x.tolist() == [3.0, 2.0, 1.0] and p.tolist() == [0.25, 0.5, 0.75]
 
 
-def test_the_cluster_listens_on_loopback_only_with_single_threaded_blas(local_client):
+def test_the_clusters_listen_on_loopback_only_with_single_threaded_blas(local_client, external_cluster):
+    # the LocalCluster (scheduler here, nannies and workers children) and the external dask processes
+    # (children too): even a worker's HTTP server listens on every interface unless told otherwise
     client, info = local_client
     assert info.scheduler.startswith("tcp://127.0.0.1:") and info.dashboard.startswith("http://127.0.0.1:")
     me = psutil.Process()
     procs = [me] + me.children(recursive=True)
     listening = [c for p in procs for c in p.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
-    assert len(listening) >= 3  # scheduler, dashboard, workers (and nannies)
+    assert len(listening) >= 10  # 2 schedulers, their dashboards, 4 nannies, 4 workers and their HTTP servers
     assert {c.laddr.ip for c in listening} == {"127.0.0.1"}
-    assert set(client.run(lambda: os.environ.get("OPENBLAS_NUM_THREADS")).values()) == {"1"}
+    for c in (client, external_cluster[2]):
+        assert set(c.run(lambda: os.environ.get("OPENBLAS_NUM_THREADS")).values()) == {"1"}
     assert all(w["host"] == "127.0.0.1" for w in client.scheduler_info()["workers"].values())
     assert math.isfinite(runner.load_kernels(client))
