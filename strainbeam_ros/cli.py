@@ -12,7 +12,8 @@ if the case asks for modes); without it the case's `modal.count` decides.
 
 Errors are one line on stderr, ``strainbeam: error: ...``, never a traceback.
 Exit codes: 0 success, 2 usage/configuration/output errors, 3 solver errors
-(no convergence), 1 an unexpected internal error, 130 interrupted.
+(no convergence), 1 an unexpected internal error, 130 interrupted (SIGINT), 143 `simulate --out`
+stopped by SIGTERM (its steps so far written, as for SIGINT).
 """
 from __future__ import annotations
 
@@ -38,6 +39,7 @@ EXIT_INTERNAL = 1
 EXIT_CONFIG = 2
 EXIT_SOLVER = 3
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143  # 128 + SIGTERM: simulate --out stopped by SIGTERM (its steps written, as for SIGINT)
 
 
 class UsageError(Exception):
@@ -46,6 +48,10 @@ class UsageError(Exception):
 
 class OutputError(Exception):
     """Results could not be written (exit 2)."""
+
+
+class Terminated(Exception):
+    """simulate --out stopped by SIGTERM (exit 143); the message says where."""
 
 
 class SimulationFailed(Exception):
@@ -466,15 +472,15 @@ def cmd_simulate(args) -> int:
     bar = _Progress(not args.json, case.name)
     sink = None
     stop = {"signal": None, "bag_error": None}
-    old_handler = None
+    old_handlers = {}
     if folder is not None:
-        # a SIGINT ends the run after the step in progress; its steps are kept and written
-        def on_sigint(signum, frame):
-            if stop["signal"] is not None:  # a second Ctrl-C: stop now
+        # SIGINT or SIGTERM ends the run after the step in progress; its steps are kept and written
+        def on_signal(signum, frame):
+            if stop["signal"] is not None:  # a second one: stop now
                 raise KeyboardInterrupt
             stop["signal"] = signum
 
-        old_handler = signal.signal(signal.SIGINT, on_sigint)
+        old_handlers = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         if folder is not None:
             from .ros.offline import BagSink
@@ -494,8 +500,10 @@ def cmd_simulate(args) -> int:
                 except BagWriteError as e:
                     stop["bag_error"] = str(e)
                     raise _stop_as_convergence(f"recording stopped the run at t = {state.t:.6g} s: {e}") from None
-                if stop["signal"] is not None and step_info is not None:  # (the initial state: outside
-                    raise _stop_as_convergence(f"interrupted at t = {state.t:.6g} s")  # simulate's loop)
+                # (not at the initial state: that call is outside simulate's loop, which keeps the partial result)
+                if stop["signal"] is not None and step_info is not None:
+                    how = "interrupted" if stop["signal"] == signal.SIGINT else "terminated (SIGTERM)"
+                    raise _stop_as_convergence(f"{how} at t = {state.t:.6g} s")
         else:
             on_step = None
         try:
@@ -514,8 +522,8 @@ def cmd_simulate(args) -> int:
                 sink.bag.close()
             except BagWriteError as e:
                 stop["bag_error"] = stop["bag_error"] or str(e)
-        if old_handler is not None:
-            signal.signal(signal.SIGINT, old_handler)
+        for sig, handler in old_handlers.items():
+            signal.signal(sig, handler)
 
     interrupted = stop["signal"] is not None and stop["bag_error"] is None and res.error is not None
     status = "interrupted" if interrupted else ("error" if res.error else "complete")
@@ -574,7 +582,7 @@ def cmd_simulate(args) -> int:
             msg += (f"; partial results written to {args.out}" if write_error is None
                     else f"; and {write_error}")
         if interrupted:
-            raise KeyboardInterrupt(msg)
+            raise KeyboardInterrupt(msg) if stop["signal"] == signal.SIGINT else Terminated(msg)
         if stop["bag_error"] is not None:
             raise OutputError(msg)
         raise SimulationFailed(msg)
@@ -688,6 +696,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                       EXIT_SOLVER)
     except KeyboardInterrupt as e:
         return _error(str(e) or "interrupted", EXIT_INTERRUPTED)
+    except Terminated as e:
+        return _error(str(e), EXIT_TERMINATED)
     except BrokenPipeError:
         return EXIT_OK
     except Exception as e:  # never a traceback

@@ -102,6 +102,19 @@ def test_sigint_into_a_fresh_folder_keeps_every_computed_step(repo_root, tmp_pat
     assert sorted(p.name for p in out.iterdir()) == ["bag", "result.npz", "summary.json", "timeseries.csv"]
 
 
+def test_sigterm_is_kept_like_sigint_with_its_own_exit_code(repo_root, tmp_path):
+    out = tmp_path / "run"
+    proc = start(repo_root, out, "--duration", "60")
+    wait_for(lambda: mcap_size(out) > 100_000, proc, "the first bag chunks")
+    proc.send_signal(signal.SIGTERM)  # e.g. `timeout`, a batch system
+    line = one_line(*finish(proc), 143)
+    s = summary(out)
+    assert s["status"] == "interrupted" and s["error"] == f"terminated (SIGTERM) at t = {s['t_end']:.6g} s"
+    assert line == f"strainbeam: error: simulate cantilever_1m: {s['error']}; partial results written to {out}"
+    assert bagio.bag_info(out / "bag").finalized
+    assert_results_of_one_run(out, beam_state_times(out / "bag"))
+
+
 def test_sigint_into_an_earlier_runs_folder_never_mixes_the_runs(repo_root, tmp_path):
     out = tmp_path / "run"
     r = subprocess.run([sys.executable, "-m", "strainbeam_ros.cli", "simulate", "cantilever_1m", "--out", str(out),
