@@ -3,7 +3,8 @@
     flutter_vs_<key>.png   flutter speed and frequency over one parameter (flutter sweeps)
     flutter_map.png        flutter speed and frequency over two parameters (flutter sweeps on a grid)
     exceedance.png         exceedance probability of the gust-load peaks (simulate sweeps with a random
-                           parameter, e.g. turbulence seeds): P(peak > x) = i / (n + 1) for the i-th largest
+                           parameter or a list of seeds, e.g. turbulence seeds): P(peak > x) = i / (n + 1)
+                           for the i-th largest
     lco_vs_<key>.png       LCO amplitude (and frequency) over one parameter (simulate sweeps with lco outputs)
     figures_vs_<key>.png   the numeric figures over one parameter (modes, static and anything else)
 
@@ -190,8 +191,9 @@ def plot_sweep(rows: list[dict], meta: dict, out) -> SweepPlots:
         raise SweepPlotError("the sweep has no finished points yet")
     kind = meta.get("kind")
     params = meta.get("parameters") or []
-    grid = [p for p in params if not p.get("random")]
-    rand = [p for p in params if p.get("random")]
+    # records: drawn values, or seeds given as a list (a turbulence seed is no axis to draw against)
+    rand = [p for p in params if p.get("random") or p["key"].split(".")[-1] == "seed"]
+    grid = [p for p in params if p not in rand]
     title = f"{meta.get('name', 'sweep')}: {kind}, {len(rows)} points"
     if kind == "flutter":
         if len(grid) == 1:

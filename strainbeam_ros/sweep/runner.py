@@ -176,12 +176,13 @@ class Progress:
         self.t0 = time.perf_counter()
         self.drawn = False
 
-    def update(self, ok: int, failed: int) -> None:
+    def update(self, ok: int, failed: int, done_before: int = 0) -> None:
         if not self.enabled or self.total == 0:
             return
         n = ok + failed
         el = time.perf_counter() - self.t0
-        eta = f"eta {el * (self.total - n) / n:6.1f} s" if n else "eta    ? s"
+        ran = n - done_before  # the rate is this run's: points skipped as done cost nothing
+        eta = f"eta {el * (self.total - n) / ran:6.1f} s" if ran > 0 else "eta    ? s"
         k = int(round(self.width * n / self.total))
         sys.stderr.write(f"\r{self.label} [{'#' * k}{'.' * (self.width - k)}] {n}/{self.total} "
                          f"({ok} ok, {failed} failed) {el:6.1f} s {eta}  ")
@@ -256,7 +257,7 @@ def run_sweep(spec: Spec, out, client, keep_runs: bool = False, retries: int = 2
             fut.release()
             flush()
             if progress is not None:
-                progress.update(report.ok + report.done_before, report.failed)
+                progress.update(report.ok + report.done_before, report.failed, report.done_before)
             if on_row is not None:
                 for p in by_hash[h]:
                     on_row(rows[p.index])
