@@ -105,12 +105,18 @@ class InputLimits:
     latest_ns: int | None = None  # sim time (ns) of the run's end: a later stamp could never apply
 
 
+def _seconds(ns: int) -> str:
+    """Integer ns as exact decimal seconds (2147483647, 0.3)."""
+    sec, nsec = divmod(ns, 1_000_000_000)
+    return f"{sec}.{nsec:09d}".rstrip("0").rstrip(".")
+
+
 def check_stamp(stamp, limits: InputLimits | None) -> int:
     """A command's stamp in ns; CommandError when it lies after the run's end (it could never apply:
     sec = 2^31 - 1 would hold a load, or satisfy every command lock-step wait, for ever)."""
     ns = stamp_ns(stamp)
     if limits is not None and limits.latest_ns is not None and ns > limits.latest_ns:
-        raise CommandError(f"stamped t = {ns / 1e9:.9g} s, after the run's end at t = {limits.latest_ns / 1e9:.9g} s "
+        raise CommandError(f"stamped t = {_seconds(ns)} s, after the run's end at t = {_seconds(limits.latest_ns)} s "
                            f"(sim time; 0 = now)")
     return ns
 
@@ -181,9 +187,13 @@ class Held:
         self.pending: list = []  # [(stamp ns, arrival, value)], sorted
         self._arrivals = 0
 
-    def put(self, ns: int, value):
+    def put(self, ns: int, value, now_ns: int):
+        """A command stamped ns, arriving at sim time now_ns (stamped at or before it: in force at once)."""
+        if ns <= now_ns:
+            self.current = value
+            return
         if len(self.pending) >= self.capacity:
-            raise CommandError(f"{len(self.pending)} commands are already waiting for their stamps (the limit)")
+            raise CommandError(f"{len(self.pending)} commands stamped later than now are already waiting (the limit)")
         self._arrivals += 1
         bisect.insort(self.pending, (ns, self._arrivals, value), key=lambda e: e[:2])
 

@@ -265,6 +265,7 @@ class SolverNode(Node):
         self.rejected = 0
         self.callbacks = 0  # callbacks served (drain() takes waiting commands until none is left)
         self._warned_at = -math.inf  # wall time of the last level-1 diagnostic of a rejection
+        self._unreported: str | None = None  # the latest rejection not yet on /diagnostics
         self.rate_changed = False
         self.wall_start = time.monotonic()
         self.paused = False
@@ -410,8 +411,7 @@ class SolverNode(Node):
             counts["publishers"] = info.current_count
             gaps.restart()
 
-        def cb(msg, info):
-            self.callbacks += 1
+        def take(msg, info):
             counts["received"] += 1
             if counts["publishers"] == 1:  # sequence numbers of several publishers interleave
                 counts["dropped"] += gaps.seen(info.get("publication_sequence_number"))
@@ -422,22 +422,45 @@ class SolverNode(Node):
                 self.rejected += 1
                 text = f"rejected {topic}: {e}"
                 self.get_logger().warn(text, throttle_duration_sec=1.0)
-                now = time.monotonic()
-                if now - self._warned_at > 0.1:  # a flood of bad commands: counted, reported ten times a second
-                    self._warned_at = now
-                    self._diagnose(level=1, message=text)
+                self._report_rejection(text)
 
-        self.create_subscription(msg_type, topic, cb, COMMAND_QOS,
-                                 event_callbacks=SubscriptionEventCallbacks(matched=matched))
+        def cb(msg, info):
+            self.callbacks += 1
+            take(msg, info)
+            # the rest of a burst in this callback: through the executor every message costs a wait
+            # built over all the node's entities, too slow for the documented rate on a loaded machine
+            for _ in range(COMMAND_QUEUE_DEPTH - 1):
+                with sub.handle:
+                    more = sub.handle.take_message(sub.msg_type, sub.raw)
+                if more is None:
+                    break
+                take(*more)
+
+        sub = self.create_subscription(msg_type, topic, cb, COMMAND_QOS,
+                                       event_callbacks=SubscriptionEventCallbacks(matched=matched))
+
+    def _report_rejection(self, text: str | None = None):
+        """A level-1 diagnostic for a rejected command, at most ten a second under a flood of them (every
+        one is counted); one held back goes out at the next call (the loop calls it while idle)."""
+        if text is not None:
+            self._unreported = text
+        now = time.monotonic()
+        if self._unreported and now - self._warned_at > 0.1:
+            self._warned_at = now
+            self._diagnose(level=1, message=self._unreported)
+            self._unreported = None
 
     def _on_loads(self, msg):
         loads = messages.applied_loads_from_msg(msg, self.stations, self.limits, self.params["frame_prefix"],
                                                 self.lifting)
-        self.applied.put(messages.stamp_ns(msg.header.stamp), loads)
+        self.applied.put(messages.stamp_ns(msg.header.stamp), loads, self._now_ns())
 
     def _on_wind(self, msg):
         start, wind = messages.wind_from_msg(msg, self.world, self.lifting, self.limits)
-        self.wind.put(start, wind)
+        self.wind.put(start, wind, self._now_ns())
+
+    def _now_ns(self) -> int:
+        return int(round(self.state.t * 1e9))
 
     def _on_command(self, msg: JointState):
         self.deflections.update(messages.deflections_from_joint_state(msg, self.surfaces, self.limits))
@@ -456,7 +479,8 @@ class SolverNode(Node):
             else:
                 idle += 1
                 if idle > (1 if self.step_requests else 0):
-                    return
+                    break
+        self._report_rejection()
 
     # ---- stepping ----
 
@@ -632,6 +656,7 @@ def run(node: SolverNode):
         if node.paused or (pace == "lockstep" and p["lockstep_trigger"] == "service"):
             # spin_once returns as soon as a callback is ready: the long timeout costs no latency
             spin(0.05)
+            node._report_rejection()
             node.rate_changed = True  # realtime: re-anchor when running again, do not catch up
             continue
         if pace == "realtime":

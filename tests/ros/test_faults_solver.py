@@ -203,3 +203,92 @@ def test_step_services_parameters_and_reset_while_stepping(lockstep_node):
     assert r.success and r.step == 2 and (r.sim_time.sec, r.sim_time.nanosec) == (0, 2_000_000)
     p.wait(lambda: steps()[-1] == 2, what="step 2 after the reset")
     assert steps()[-3:] == [0, 1, 2]
+
+
+def _load(frame="world", fz=1.0, sec=0, station="tip"):
+    m = ExternalLoadArray(loads=[ExternalLoad(station=station, force=Vector3(z=fz))])
+    m.header.frame_id = frame
+    m.header.stamp.sec = sec
+    return m
+
+
+def test_hostile_inputs_are_rejected_counted_and_the_run_completes():
+    steps = 30
+    domain = graph_domain()
+    proc = spawn(domain, "solver_node", "case:=hale_wing_flap", "aero_mode:=embedded", "pace:=lockstep",
+                 f"duration:={steps * 0.01}", "wait_for_subscribers:=1")
+    p = Probe(domain, proc)
+    try:
+        loads = p.node.create_publisher(ExternalLoadArray, "loads/external", QoSProfile(
+            depth=5000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST))
+        flap = p.node.create_publisher(JointState, "control_surfaces/command", QOS)
+        p.wait(lambda: p.states and loads.get_subscription_count() and flap.get_subscription_count(),
+               what="the solver and its command subscriptions")
+
+        def rejected(key):
+            return max([int(p_kv(d).get(f"{key}_rejected", 0)) for d in p.diags] or [0])
+
+        # one of each, every one waited for on /diagnostics: its reason, its count
+        singles = [
+            (loads, _load(frame="garbage"), "loads", "unknown frame 'garbage' (known: world, body, wing"),
+            (loads, _load(frame="body"), "loads", "frame 'body' is not accepted here"),
+            (loads, _load(fz=1e30), "loads", "|force| = 1e+30 N exceeds max_load_force = 1e+06 N"),
+            (loads, _load(sec=2**31 - 1), "loads", "stamped t = 2147483647 s, after the run's end at t = 0.3 s"),
+            (flap, JointState(name=["flap"], position=[0.1], velocity=[1e300]), "control",
+             "deflection rate 1e+300 rad/s of 'flap' exceeds max_deflection_rate = 100 rad/s"),
+        ]
+        stamped = JointState(name=["flap"], position=[0.1])
+        stamped.header.stamp.sec = 2**31 - 1
+        singles.append((flap, stamped, "control", "after the run's end"))
+        for k, (pub, msg, key, reason) in enumerate(singles):
+            FAULTS["injected"] += 1
+            n = rejected(key)
+            pub.publish(msg)
+            p.wait(lambda: rejected(key) == n + 1, what=f"the rejection of {reason!r}")
+            assert reason in p.diags[-1].status[0].message, p.diags[-1].status[0].message
+            assert p.diags[-1].status[0].level == b"\x01"
+
+        # a burst of 5000 loads at (at most) the documented 1 kHz, two thirds of them bad, the last one bad
+        sent, bad = 5000, 0
+        t0 = time.monotonic()
+        for i in range(sent):
+            if i % 3 == 0 and i != sent - 1:
+                msg = _load(fz=1.0 + i * 1e-4)
+            else:
+                msg = _load(frame="garbage") if i % 3 == 1 else _load(fz=1e30)
+                bad += 1
+            loads.publish(msg)
+            if i % 10 == 9:  # 10 per 10 ms
+                time.sleep(max(0.0, t0 + (i + 1) * 1e-3 - time.monotonic()))
+        FAULTS["injected"] += bad
+        total = len([s for s in singles if s[2] == "loads"]) + sent
+
+        def loads_seen():
+            kv = p_kv(p.diags[-1]) if p.diags else {}
+            return int(kv.get("loads_received", 0)) + int(kv.get("loads_dropped", 0))
+
+        p.wait(lambda: loads_seen() == total, what="every load of the burst taken or counted as dropped")
+        r = p.call(StepN, "step_n", StepN.Request(steps=steps))
+        assert r.success and r.step == steps, r  # none of them ended the run
+        t_end = time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < t_end:
+            p.ex.spin_once(timeout_sec=0.05)
+        for _ in range(40):
+            p.ex.spin_once(timeout_sec=0.02)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        p.close()
+    log = proc.stdout.read()
+    _no_traceback(log)
+    final = p_kv(p.diags[-1])
+    assert p.diags[-1].status[0].message == "finished" and final["step"] == str(steps)
+    received, rej, dropped = (int(final[f"loads_{k}"]) for k in ("received", "rejected", "dropped"))
+    # what a single publisher sent is accounted for: taken by the callback, or missing from its sequence
+    assert received + dropped == total
+    # every bad load taken was rejected; a bad one dropped before the callback is among the dropped
+    assert 4 + bad - dropped <= rej <= 4 + bad
+    if dropped == 0:
+        assert rej == 4 + bad
+    assert int(final["control_rejected"]) == 2
+    assert int(final["rejected_commands"]) == rej + 2
+    print(f"burst: sent {sent} ({bad} bad), received {received - 4}, rejected {rej - 4}, dropped {dropped}")
