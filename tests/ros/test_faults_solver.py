@@ -72,7 +72,6 @@ class Probe:
         return self.result(self.call_async(srv, name, request), name)
 
     def set_param(self, name, value):
-        FAULTS["injected"] += 1
         req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
         return self.call(SetParameters, "set_parameters", req).results[0]
 
@@ -140,6 +139,7 @@ def test_step_services_parameters_and_reset_while_stepping(lockstep_node):
            ("aero_mode", "embedded", "aero_mode is read-only while running"),
            ("duration", 5.0, "duration is read-only while running")]
     for name, value, reason in bad:
+        FAULTS["injected"] += 1
         res = p.set_param(name, value)
         assert not res.successful and reason in res.reason, (name, value, res.reason)
     after = p.get_params(names)
@@ -203,6 +203,7 @@ def test_step_services_parameters_and_reset_while_stepping(lockstep_node):
     assert r.success and r.step == 2 and (r.sim_time.sec, r.sim_time.nanosec) == (0, 2_000_000)
     p.wait(lambda: steps()[-1] == 2, what="step 2 after the reset")
     assert steps()[-3:] == [0, 1, 2]
+    print(f"fault inputs so far: {FAULTS['injected']}")
 
 
 def _load(frame="world", fz=1.0, sec=0, station="tip"):
@@ -291,4 +292,17 @@ def test_hostile_inputs_are_rejected_counted_and_the_run_completes():
         assert rej == 4 + bad
     assert int(final["control_rejected"]) == 2
     assert int(final["rejected_commands"]) == rej + 2
-    print(f"burst: sent {sent} ({bad} bad), received {received - 4}, rejected {rej - 4}, dropped {dropped}")
+    print(f"burst: sent {sent} ({bad} bad), received {received - 4}, rejected {rej - 4}, dropped {dropped}; "
+          f"fault inputs so far: {FAULTS['injected']}")
+
+
+@pytest.mark.parametrize("param, line", [
+    ("rate:=-5", "parameter rate: must be a number > 0 (finite), got -5"),
+    ("publish_every:=0", "parameter publish_every: must be an integer >= 1, got 0"),
+])
+def test_a_bad_start_up_value_is_one_line_and_exit_2(param, line):
+    FAULTS["injected"] += 1
+    proc = spawn(graph_domain(), "solver_node", param)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 2
+    assert out.strip().splitlines() == [f"strainbeam solver_node: error: {line}"]
