@@ -90,6 +90,28 @@ def odometry(t: float, P_B: np.ndarray, C_GB: np.ndarray, v_G: np.ndarray, w_B: 
     return msg
 
 
+def tf_message(t: float, parent: str, children, rows: np.ndarray):
+    """tf2_msgs/TFMessage: one TransformStamped per child frame of `parent`; rows (n, 7) = translation
+    (x, y, z) and rotation (qx, qy, qz, qw) of each child in the parent, REP-103 axes."""
+    from geometry_msgs.msg import Transform, TransformStamped
+    from tf2_msgs.msg import TFMessage
+
+    out = []
+    for child, r in zip(children, np.asarray(rows, float)):
+        tr = Transform(translation=Vector3(x=float(r[0]), y=float(r[1]), z=float(r[2])),
+                       rotation=Quaternion(x=float(r[3]), y=float(r[4]), z=float(r[5]), w=float(r[6])))
+        out.append(TransformStamped(header=header(t, parent), child_frame_id=child, transform=tr))
+    return TFMessage(transforms=out)
+
+
+def joint_state(t: float, names, positions, velocities):
+    """sensor_msgs/JointState of the control surfaces: deflections (rad) and rates (rad/s), no effort."""
+    from sensor_msgs.msg import JointState
+
+    return JointState(header=header(t, ""), name=list(names), position=[float(x) for x in positions],
+                      velocity=[float(x) for x in velocities], effort=[])
+
+
 class CommandError(ValueError):
     """A command message that cannot be applied; the node logs and counts it, and keeps simulating."""
 
@@ -671,6 +693,30 @@ def odometry_cdr(t: float, P_B, C_GB, v_G, w_B, world: str, body: str) -> bytes:
     w.doubles(np.concatenate([pose, np.zeros(36)]))
     v_body = frames.vector_to_ros(np.asarray(C_GB).T @ np.asarray(v_G, float))
     w.doubles(np.concatenate([v_body, frames.vector_to_ros(np.asarray(w_B, float)), np.zeros(36)]))
+    return w.bytes()
+
+
+def tf_message_cdr(t: float, parent: str, children, rows: np.ndarray) -> bytes:
+    """tf2_msgs/TFMessage as tf_message() builds it, serialized."""
+    w = Cdr()
+    ns = _ns(t)
+    rows = np.asarray(rows, float)
+    w.u32(len(rows))
+    for child, r in zip(children, rows):
+        w.header(ns, parent)
+        w.string(child)
+        w.doubles(r)
+    return w.bytes()
+
+
+def joint_state_cdr(t: float, names, positions, velocities) -> bytes:
+    """sensor_msgs/JointState as joint_state() builds it, serialized."""
+    w = Cdr()
+    w.header(_ns(t), "")
+    w.strings(list(names))
+    w.f64_seq(np.asarray(positions, float).reshape(-1))
+    w.f64_seq(np.asarray(velocities, float).reshape(-1))
+    w.u32(0)
     return w.bytes()
 
 

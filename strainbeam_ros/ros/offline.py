@@ -34,6 +34,7 @@ from . import messages, outputs
 # reliable, volatile (the writer's default).  tests/io/test_offline_vs_recorded.py checks both
 # against the nodes' own profiles and a recorded launch.
 OFFERED_QOS = {"aero/state": qos_yaml([qos_profile(durability="transient_local")])}
+LATCHED_QOS = qos_yaml([qos_profile(durability="transient_local")])  # the solver's outputs.LATCHED topics
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_EVERY = 10  # steps, as the solver node's publish()
 SOLVER_NODE_NAME = "strainbeam_solver"
@@ -102,7 +103,8 @@ class BagSink:
         self.bag = _Bag(bag_dir, custom_data=custom, **writer_options)
         self.bag.before_close = self._finished
         # aero/state comes from the aero node in node mode (its QoS), from the solver node when embedded
-        offered = OFFERED_QOS if server is not None else {}
+        offered = dict(OFFERED_QOS) if server is not None else {}
+        offered.update({topic: LATCHED_QOS for topic in outputs.LATCHED})
         for topic, ty in outputs.topic_types(case, aero is not None).items():
             self.bag.add_topic(topic, ty, offered.get(topic))
         self.bag.add_topic(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray")

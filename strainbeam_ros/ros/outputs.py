@@ -20,14 +20,34 @@ TOPIC_TYPES = {
     "strain_gauges": "strainbeam_msgs/msg/StrainGaugeArray",
     "aero/state": "strainbeam_msgs/msg/AeroState",
     "/clock": "rosgraph_msgs/msg/Clock",
+    # tf (relative names: /tf and /tf_static in the root namespace, per run under a namespace, as tf2
+    # listeners are remapped for multi-robot graphs): world -> body at every step, body -> each member's
+    # root once per run (transient local)
+    "tf": "tf2_msgs/msg/TFMessage",
+    "tf_static": "tf2_msgs/msg/TFMessage",
+    "joint_states": "sensor_msgs/msg/JointState",  # the control surfaces' deflections, when the case has any
 }
 GAUGE_TYPE = "strainbeam_msgs/msg/StrainGauge"
+LATCHED = ("tf_static",)  # published once per run (and after a reset): transient-local, depth 1
+
+
+def publisher_qos(topic: str):
+    """The QoS the solver offers on `topic`: reliable, volatile, depth 10; the LATCHED topics transient
+    local with depth 1, so a late subscriber (RViz, a recorder) still gets the static frames."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    if topic in LATCHED:
+        return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return 10
 
 
 def topic_types(case, aero_published: bool) -> dict:
     out = {k: v for k, v in TOPIC_TYPES.items() if k != "aero/state" or aero_published}
     if not case.gauges:
         del out["strain_gauges"]
+    if case.aero is None or not case.aero.control_surfaces:
+        del out["joint_states"]
     for g in case.gauges:
         out[f"strain_gauges/{g.name}"] = GAUGE_TYPE
     return out
@@ -50,6 +70,38 @@ class Outputs:
     def reset(self, t0: float):
         self.gauge_state = sensors.GaugeBank.init_state(self.case.gauges, t0)
         self.gauge_output = None
+        self.static_due = True  # tf_static goes out with the first state after a (re)start
+
+    @property
+    def member_frames(self) -> tuple:
+        """(frame ids, (n, 7) rows): each member's undeformed root frame in the body frame (its root
+        position and sweep/dihedral/pitch rotation, REP-103 axes).  The frame id is the member's name, as
+        aero/state uses it for its strip positions."""
+        from ..core.lie import rotation_matrix
+
+        ms = self.case.structure.members
+        R = np.array([rotation_matrix(m.sweep, m.dihedral, m.pitch) for m in ms])
+        rows = np.concatenate([frames.vector_to_ros(np.array([m.root_position for m in ms], float)),
+                               frames.quaternion_xyzw(frames.rotation_to_ros(R))], axis=1)
+        return [m.name for m in ms], rows
+
+    def _surfaces(self, deflections) -> tuple:
+        """(names, deflections rad, rates rad/s) the control surfaces hold: the commanded ones, the case's
+        own deflection (clipped to its limits) for the others, as the aerodynamics applies them."""
+        names, pos, vel = [], [], []
+        for cs in self.case.aero.control_surfaces:
+            d, dd = cs.deflection, 0.0
+            if deflections and cs.name in deflections:
+                d, dd = deflections[cs.name]
+            names.append(cs.name)
+            pos.append(min(max(d, cs.min_deflection), cs.max_deflection))
+            vel.append(dd)
+        return names, pos, vel
+
+    def _latched(self) -> bool:
+        """Whether tf_static goes with this state (once after each reset; serialized() marks it sent)."""
+        due, self.static_due = self.static_due, False
+        return due
 
     def update_gauges(self, t: float, ev):
         """Advance the gauge electronics (filters, sampling, delay) to the state at t."""
@@ -112,8 +164,19 @@ class Outputs:
         if "aero" in a:
             lam, aev = a["aero"]
             out.extend(("aero/state", m) for m in aero_states(self.case, self.embedded_aero, t, lam, aev))
+        out.append(("tf", messages.tf_message(t, self.world, [self.body], self._body_row(s, C))))
+        if self.static_due:  # the reference leaves publishing it to serialized()
+            out.append(("tf_static", messages.tf_message(t, self.body, *self.member_frames)))
+        if self.case.aero is not None and self.case.aero.control_surfaces:
+            out.append(("joint_states", messages.joint_state(t, *self._surfaces(deflections))))
         out.append(("/clock", messages.clock(t)))
         return out
+
+    @staticmethod
+    def _body_row(s, C) -> np.ndarray:
+        """(1, 7): B's pose in the world frame, REP-103 axes (the transform world -> body)."""
+        return np.concatenate([frames.vector_to_ros(s.pose.P_B),
+                               frames.quaternion_xyzw(frames.rotation_to_ros(C))])[None]
 
     def serialized(self, s, ev, iterations: int, residual: float, deflections=None) -> list:
         """[(topic, CDR bytes)]: the same messages as messages(), serialized straight from the arrays
@@ -140,6 +203,11 @@ class Outputs:
         if "aero" in a:
             lam, aev = a["aero"]
             out.extend(("aero/state", m) for m in aero_states_cdr(self.case, self.embedded_aero, t, lam, aev))
+        out.append(("tf", messages.tf_message_cdr(t, self.world, [self.body], self._body_row(s, C))))
+        if self._latched():
+            out.append(("tf_static", messages.tf_message_cdr(t, self.body, *self.member_frames)))
+        if self.case.aero is not None and self.case.aero.control_surfaces:
+            out.append(("joint_states", messages.joint_state_cdr(t, *self._surfaces(deflections))))
         out.append(("/clock", messages.clock_cdr(t)))
         return out
 

@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from ..config import ConfigError
-from ..io.bag import BagWriteError, BagWriter, UnknownTypeError, has_leading_stamp, leading_stamp_ns
+from ..io.bag import BagWriteError, BagWriter, UnknownTypeError, leading_stamp_ns, stamp_offset
 from ..io.bag.writer import absolute_topic, qos_profile, qos_yaml
 from ..io.case_data import case_custom_data
 from .messages import UnknownMessageType, message_class
@@ -189,7 +189,7 @@ class RecorderNode(Node):
             type_name = type_names[0]
             try:
                 cls = message_class(type_name)
-                stamped = has_leading_stamp(type_name)
+                stamped = stamp_offset(type_name)  # where its own stamp is (None: it has none)
                 self.bag.add_topic(topic, type_name, qos_yaml([offered_profile(q) for q in offered]))
             except (UnknownMessageType, ValueError, UnknownTypeError) as e:
                 self._skip(topic, f"type {type_name} is not available here ({e})")
@@ -199,11 +199,11 @@ class RecorderNode(Node):
                 raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
-    def _writer(self, topic: str, stamped: bool):
+    def _writer(self, topic: str, stamped: int | None):
         is_clock = topic == self.clock_topic
 
         def on_message(data: bytes) -> None:
-            t = leading_stamp_ns(data) if stamped else None
+            t = leading_stamp_ns(data, stamped) if stamped is not None else None
             if is_clock:  # the recorded copy may be taken before the followed one
                 self._follow(t)
             self.bag.write(topic, self.log_time(t), data)  # BagWriteError leaves spin_once and stops the node

@@ -233,7 +233,7 @@ class SolverNode(Node):
         publish_aero = self.case.aero is not None and self.link is None
         self.out = outputs.Outputs(self.case, self.system, p["frame_prefix"],
                                    self.embedded_aero if publish_aero else None)
-        self.pubs = {topic: self.create_publisher(messages.message_class(ty), topic, 10)
+        self.pubs = {topic: self.create_publisher(messages.message_class(ty), topic, outputs.publisher_qos(topic))
                      for topic, ty in outputs.topic_types(self.case, publish_aero).items()}
         self.pub_poses = self.pubs["beam/poses"]
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)

@@ -465,3 +465,21 @@ def test_the_bag_library_imports_no_ros():
             "print(bad); sys.exit(1 if bad else 0)\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_a_tf_message_is_logged_at_its_first_transforms_stamp():
+    """TFMessage has no header of its own: its stamp is the first transform's (after the sequence length);
+    an empty one has none."""
+    assert types.stamp_offset("tf2_msgs/msg/TFMessage") == 4
+    assert types.stamp_offset("geometry_msgs/msg/PoseArray") == 0
+    assert types.stamp_offset("std_msgs/msg/Float64MultiArray") is None
+    t_ns = 7 * 1_000_000_000 + 10_000_000
+    rows = np.array([[1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
+    data = messages.tf_message_cdr(t_ns / 1e9, "world", ["body", "wing"], rows)
+    from tf2_msgs.msg import TFMessage
+
+    assert deserialize_message(data, TFMessage) == messages.tf_message(t_ns / 1e9, "world", ["body", "wing"], rows)
+    assert types.leading_stamp_ns(data, 4) == t_ns
+    assert types.leading_stamp_ns(data) != t_ns  # offset 0 reads the length and the first header's start
+    empty = messages.tf_message_cdr(t_ns / 1e9, "world", [], np.zeros((0, 7)))
+    assert types.leading_stamp_ns(empty, 4) is None

@@ -35,7 +35,10 @@ RECORDED_TOPICS = {
     "/aero/state": "strainbeam_msgs/msg/AeroState",
     "/clock": "rosgraph_msgs/msg/Clock",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
 }
+ONCE = {"/tf_static"}  # latched: once per run
 DATA_TOPICS_EXCLUDED = {"/diagnostics"}  # wall-clock figures: differ between any two runs
 
 
@@ -95,7 +98,7 @@ def test_recorded_launch_equals_offline_bag(tmp_path):
     assert set(a) == set(b)
     assert "/aero/state" in a and "/strain_gauges/root_bending" in a
     for topic in a:
-        assert len(a[topic]) == STEPS + 1, topic  # the initial state and every step
+        assert len(a[topic]) == (1 if topic in ONCE else STEPS + 1), topic  # the initial state and every step
         assert [x[:2] for x in a[topic]] == [x[:2] for x in b[topic]], topic  # log times and types
         cls = message_class(a[topic][0][1])
         for (_, _, rec), (_, _, off) in zip(a[topic], b[topic]):

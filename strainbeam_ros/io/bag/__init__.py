@@ -10,10 +10,10 @@ describes the layout, the log-time rule and the loss bound after SIGKILL.
 """
 from .reader import (BagInfo, BagMessage, BagReadError, MissingBagFileWarning, TopicInfo, bag_files, bag_info,
                      missing_files_message, read_messages, repair, topic_schemas)
-from .types import UnknownTypeError, has_leading_stamp, leading_stamp_ns
+from .types import UnknownTypeError, has_leading_stamp, leading_stamp_ns, stamp_offset
 from .writer import DEFAULT_QOS_YAML, BagWriteError, BagWriter, qos_profile, qos_yaml
 
 __all__ = ["BagInfo", "BagMessage", "BagReadError", "BagWriteError", "BagWriter", "DEFAULT_QOS_YAML",
            "MissingBagFileWarning", "TopicInfo", "UnknownTypeError", "bag_files", "bag_info", "missing_files_message",
-           "topic_schemas", "has_leading_stamp", "leading_stamp_ns", "qos_profile", "qos_yaml",
+           "topic_schemas", "has_leading_stamp", "leading_stamp_ns", "stamp_offset", "qos_profile", "qos_yaml",
            "read_messages", "repair"]

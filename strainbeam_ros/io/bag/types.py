@@ -146,14 +146,35 @@ def has_leading_stamp(type_name: str) -> bool:
     return dep in STAMP_TYPES or has_leading_stamp(dep)
 
 
-def leading_stamp_ns(data: bytes | memoryview) -> int | None:
-    """sec/nanosec of a leading builtin_interfaces/Time in raw CDR bytes, as ns; None if unreadable.
+def stamp_offset(type_name: str) -> int | None:
+    """Where a message's own stamp sits in its CDR body: 0 when it leads (has_leading_stamp); 4 when the
+    first field is an unbounded sequence of stamped messages (tf2_msgs/TFMessage: the first transform's
+    header, after the sequence's uint32 length); None when it has none."""
+    if has_leading_stamp(type_name):
+        return 0
+    pkg, _ = split_type(type_name)
+    f = fields(type_name)
+    if not f:
+        return None
+    token, _, _ = f[0]
+    if not token.endswith("[]"):
+        return None
+    dep = _resolve(token, pkg)
+    return 4 if dep is not None and has_leading_stamp(dep) else None
+
+
+def leading_stamp_ns(data: bytes | memoryview, offset: int = 0) -> int | None:
+    """sec/nanosec of a builtin_interfaces/Time at `offset` of the CDR body (stamp_offset), as ns; None if
+    unreadable (or, at offset 4, when the sequence is empty).
 
     The 4-byte encapsulation header says the byte order (0x0000/0x0006 big, 0x0001/0x0007 little
     endian: plain CDR and XCDR2); the stamp is the first 8 bytes of the body (int32 sec, uint32 nanosec)."""
-    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1, 6, 7):
+    if len(data) < 12 + offset or data[0] != 0 or data[1] not in (0, 1, 6, 7):
         return None
-    sec, nsec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
+    order = "<" if data[1] & 1 else ">"
+    if offset and struct.unpack_from(order + "I", data, 4)[0] == 0:
+        return None
+    sec, nsec = struct.unpack_from(order + "iI", data, 4 + offset)
     if sec < 0 or nsec >= 1_000_000_000:
         return None
     return sec * 1_000_000_000 + nsec
