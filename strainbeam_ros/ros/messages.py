@@ -112,6 +112,27 @@ def joint_state(t: float, names, positions, velocities):
                       velocity=[float(x) for x in velocities], effort=[])
 
 
+def marker_array(t: float, frame_id: str, markers):
+    """visualization_msgs/MarkerArray as marker_array_cdr() builds it, from typed Marker objects."""
+    from builtin_interfaces.msg import Duration
+    from std_msgs.msg import ColorRGBA
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    out = []
+    for name, ident, kind, scale, color, points, colors in markers:
+        m = Marker(header=header(t, frame_id), ns=name, id=int(ident), type=int(kind), action=0,
+                   lifetime=Duration(sec=0, nanosec=0), frame_locked=False)
+        m.scale = Vector3(x=float(scale[0]), y=float(scale[1]), z=float(scale[2]))
+        f32 = np.asarray(color, np.float32)
+        m.color = ColorRGBA(r=float(f32[0]), g=float(f32[1]), b=float(f32[2]), a=float(f32[3]))
+        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(points, float)]
+        if colors is not None:
+            m.colors = [ColorRGBA(r=float(c[0]), g=float(c[1]), b=float(c[2]), a=float(c[3]))
+                        for c in np.asarray(colors, np.float32)]
+        out.append(m)
+    return MarkerArray(markers=out)
+
+
 class CommandError(ValueError):
     """A command message that cannot be applied; the node logs and counts it, and keeps simulating."""
 
@@ -587,6 +608,13 @@ class Cdr:
         if a.size:
             self._put(a.tobytes(), 8)
 
+    def floats(self, a):
+        """float32 values (fixed count), aligned."""
+        self._put(np.ascontiguousarray(a, dtype="<f4").tobytes(), 4)
+
+    def i32(self, v: int):
+        self._put(int(v).to_bytes(4, "little", signed=True), 4)
+
     def u32_seq(self, a):
         a = np.ascontiguousarray(a, dtype="<u4")
         self.u32(a.size)
@@ -718,6 +746,50 @@ def joint_state_cdr(t: float, names, positions, velocities) -> bytes:
     w.f64_seq(np.asarray(velocities, float).reshape(-1))
     w.u32(0)
     return w.bytes()
+
+
+# visualization_msgs/Marker types the beam's markers use
+MARKER_LINE_STRIP, MARKER_LINE_LIST, MARKER_SPHERE_LIST, MARKER_TRIANGLE_LIST = 4, 5, 7, 11
+
+
+def marker_array_cdr(t: float, frame_id: str, markers) -> bytes:
+    """visualization_msgs/MarkerArray of ADD markers, serialized.  markers: (ns, id, type, scale (3,), color
+    (4,) RGBA, points (n, 3) REP-103, colors (n, 4) RGBA or None) each; pose identity (points in frame_id),
+    lifetime 0, no texture, text or mesh."""
+    w = Cdr()
+    ns = _ns(t)
+    w.u32(len(markers))
+    for name, ident, kind, scale, color, points, colors in markers:
+        w.header(ns, frame_id)
+        w.string(name)
+        w.i32(ident)
+        w.i32(kind)
+        w.i32(0)  # ADD
+        w.doubles(_IDENTITY_POSE)
+        w.doubles(scale)
+        w.floats(color)
+        w.i32(0)
+        w.u32(0)  # lifetime: forever (replaced by the next array)
+        w.u8(0)  # frame_locked
+        w.f64_seq(np.asarray(points, float).reshape(-1, 3))
+        c = np.zeros((0, 4)) if colors is None else np.asarray(colors, float)
+        w.u32(len(c))
+        if len(c):
+            w.floats(c)
+        w.string("")  # texture_resource
+        w.header(0, "")  # texture: sensor_msgs/CompressedImage
+        w.string("")
+        w.u32(0)
+        w.u32(0)  # uv_coordinates
+        w.string("")  # text
+        w.string("")  # mesh_resource
+        w.string("")  # mesh_file: filename, data
+        w.u32(0)
+        w.u8(0)  # mesh_use_embedded_materials
+    return w.bytes()
+
+
+_IDENTITY_POSE = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
 
 def beam_state_cdr(t: float, step: int, eps, eps_dot, q, qd, modal: bool, rows, node_vel_G, node_omega_G,

@@ -26,7 +26,9 @@ TOPIC_TYPES = {
     "tf": "tf2_msgs/msg/TFMessage",
     "tf_static": "tf2_msgs/msg/TFMessage",
     "joint_states": "sensor_msgs/msg/JointState",  # the control surfaces' deflections, when the case has any
+    "beam/markers": "visualization_msgs/msg/MarkerArray",  # the beam in any ROS 3-D viewer, MARKER_RATE_HZ
 }
+MARKER_RATE_HZ = 30.0  # of sim time: beam/markers goes with every k-th state, k = round(1 / (30 Hz dt))
 GAUGE_TYPE = "strainbeam_msgs/msg/StrainGauge"
 LATCHED = ("tf_static",)  # published once per run (and after a reset): transient-local, depth 1
 
@@ -65,6 +67,7 @@ class Outputs:
         self.embedded_aero = embedded_aero  # publish aero/state from the solver's own model (embedded mode)
         self._members = None  # (member names, node counts) of beam/state
         self._gauge_matrix = None  # noise-free readings = this @ eps (sensors.reading_matrix)
+        self.marker_every = max(1, int(round(1.0 / (MARKER_RATE_HZ * case.transient.dt))))
         self.reset(0.0)
 
     def reset(self, t0: float):
@@ -97,6 +100,58 @@ class Outputs:
             pos.append(min(max(d, cs.min_deflection), cs.max_deflection))
             vel.append(dd)
         return names, pos, vel
+
+    def _markers(self, a, s) -> list:
+        """beam/markers' content (messages.marker_array_cdr tuples), REP-103 axes in the world frame:
+        each member's reference line coloured by its bending strain (|kappa| of the node's element over
+        the largest in the message: blue 0 to red 1), the lifting members' surfaces (leading and trailing
+        edge at every node, along w_y), the gauges (yellow) and, where this process has the strip loads,
+        the aerodynamic force per strip (green lines, the largest drawn 10 % of the span long)."""
+        asm = self.system.asm
+        P = frames.vector_to_ros(a["nodes_G"])
+        wy = frames.vector_to_ros(a["R_G"][:, :, 1])
+        eps = np.asarray(a["ev"].eps, float).reshape(-1, 4)
+        kappa = np.hypot(eps[:, 2], eps[:, 3])
+        span = max(sum(m.length for m in asm.structure.members), 1e-9)
+        out = []
+        # a chain's first 1 + 2 n nodes are its element ends and midpoints, root to tip (point-load stations
+        # follow them)
+        line = [(off, 1 + 2 * ch.n_elements) for off, ch in zip(asm.node_offsets, asm.chains)]
+        for mi, (sl, (off, n), ch) in enumerate(zip(asm.eps_slices, line, asm.chains)):
+            k = kappa[sl.start // 4 + np.minimum(np.arange(n) // 2, ch.n_elements - 1)]
+            u = k / max(float(kappa.max()), 1e-300)
+            colors = np.stack([u, np.zeros_like(u), 1.0 - u, np.ones_like(u)], axis=1)
+            out.append(("reference_line", mi, messages.MARKER_LINE_STRIP, (0.01 * span, 0.0, 0.0),
+                        (1.0, 1.0, 1.0, 1.0), P[off:off + n], colors))
+        aero = self.case.aero
+        if aero is not None:
+            for mi in aero.members:
+                off, n = line[mi]
+                le = P[off:off + n] + aero.reference_axis * aero.chord * wy[off:off + n]
+                te = P[off:off + n] - (1.0 - aero.reference_axis) * aero.chord * wy[off:off + n]
+                tri = np.stack([le[:-1], te[:-1], le[1:], te[:-1], te[1:], le[1:]], axis=1).reshape(-1, 3)
+                out.append(("surface", mi, messages.MARKER_TRIANGLE_LIST, (1.0, 1.0, 1.0), (0.7, 0.7, 0.75, 0.6),
+                            tri, None))
+        if self.case.gauges:
+            pts = []
+            for g in self.case.gauges:
+                (off, n), ch = line[g.member], asm.chains[g.member]
+                x = g.s / ch.ds * 2.0  # in half elements from the root
+                i = min(int(x), n - 2)
+                pts.append(P[off + i] + (x - i) * (P[off + i + 1] - P[off + i]))
+            d = 0.02 * span
+            out.append(("gauges", 0, messages.MARKER_SPHERE_LIST, (d, d, d), (1.0, 0.85, 0.0, 1.0), np.array(pts),
+                        None))
+        if "aero" in a:
+            _, aev = a["aero"]
+            m = self.embedded_aero
+            F = frames.vector_to_ros(np.asarray(aev.strip_forces) @ np.asarray(a["C"]).T)
+            big = max(float(np.max(np.linalg.norm(F, axis=1))), 1e-300) if len(F) else 1.0
+            start = P[m.strip_node]
+            seg = np.stack([start, start + (0.1 * span / big) * F], axis=1).reshape(-1, 3)
+            out.append(("lift", 0, messages.MARKER_LINE_LIST, (0.005 * span, 0.0, 0.0), (0.1, 0.8, 0.1, 1.0), seg,
+                        None))
+        return out
 
     def _latched(self) -> bool:
         """Whether tf_static goes with this state (once after each reset; serialized() marks it sent)."""
@@ -169,6 +224,8 @@ class Outputs:
             out.append(("tf_static", messages.tf_message(t, self.body, *self.member_frames)))
         if self.case.aero is not None and self.case.aero.control_surfaces:
             out.append(("joint_states", messages.joint_state(t, *self._surfaces(deflections))))
+        if s.index % self.marker_every == 0:
+            out.append(("beam/markers", messages.marker_array(t, self.world, self._markers(a, s))))
         out.append(("/clock", messages.clock(t)))
         return out
 
@@ -208,6 +265,8 @@ class Outputs:
             out.append(("tf_static", messages.tf_message_cdr(t, self.body, *self.member_frames)))
         if self.case.aero is not None and self.case.aero.control_surfaces:
             out.append(("joint_states", messages.joint_state_cdr(t, *self._surfaces(deflections))))
+        if s.index % self.marker_every == 0:
+            out.append(("beam/markers", messages.marker_array_cdr(t, self.world, self._markers(a, s))))
         out.append(("/clock", messages.clock_cdr(t)))
         return out
 

@@ -37,8 +37,10 @@ RECORDED_TOPICS = {
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     "/tf": "tf2_msgs/msg/TFMessage",
     "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/beam/markers": "visualization_msgs/msg/MarkerArray",
 }
 ONCE = {"/tf_static"}  # latched: once per run
+EVERY = {"/beam/markers": 3}  # outputs.MARKER_RATE_HZ at dt = 10 ms
 DATA_TOPICS_EXCLUDED = {"/diagnostics"}  # wall-clock figures: differ between any two runs
 
 
@@ -98,7 +100,8 @@ def test_recorded_launch_equals_offline_bag(tmp_path):
     assert set(a) == set(b)
     assert "/aero/state" in a and "/strain_gauges/root_bending" in a
     for topic in a:
-        assert len(a[topic]) == (1 if topic in ONCE else STEPS + 1), topic  # the initial state and every step
+        want = 1 if topic in ONCE else len(range(0, STEPS + 1, EVERY.get(topic, 1)))
+        assert len(a[topic]) == want, topic  # the initial state and every step (every k-th, once)
         assert [x[:2] for x in a[topic]] == [x[:2] for x in b[topic]], topic  # log times and types
         cls = message_class(a[topic][0][1])
         for (_, _, rec), (_, _, off) in zip(a[topic], b[topic]):

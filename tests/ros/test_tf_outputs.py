@@ -1,4 +1,5 @@
 """tf, tf_static and joint_states: the frames and actuators a ROS viewer or controller looks for."""
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -105,3 +106,36 @@ def test_the_tf_message_is_upstreams():
     desc = json.loads((Path(sys.prefix) / "share" / "tf2_msgs" / "msg" / "TFMessage.json").read_text())
     hashes = {h["type_name"]: h["hash_string"] for h in desc["type_hashes"]}
     assert hashes["tf2_msgs/msg/TFMessage"] == UPSTREAM_TF_HASH
+
+
+def test_markers_draw_the_beam_where_beam_poses_puts_it():
+    """beam/markers: the reference line through beam/poses' node positions, coloured red where the bending
+    strain is largest (the clamped root of the loaded wing), the surface's leading and trailing edges a
+    chord apart, a sphere per gauge, the strip forces as lines; every 3rd state at dt = 10 ms (30 Hz)."""
+    case, system, s, info = _run("hale_wing_aero", steps=3)
+    out = outputs.Outputs(case, system, "", system.aero)
+    assert out.marker_every == 3
+    raw = out.serialized(s, info.evaluation, info.iterations, info.residual)
+    (ma,) = _decoded(raw, "beam/markers")
+    poses = _decoded(raw, "beam/poses")[0].poses
+    by = {m.ns: m for m in ma.markers}
+    assert set(by) == {"reference_line", "surface", "gauges", "lift"}
+    line = by["reference_line"]
+    assert line.header.frame_id == "world" and line.type == messages.MARKER_LINE_STRIP
+    P = np.array([[p.x, p.y, p.z] for p in line.points])
+    assert np.array_equal(P, np.array([[p.position.x, p.position.y, p.position.z] for p in poses]))
+    red = np.array([c.r for c in line.colors])
+    assert red[0] == pytest.approx(1.0) and red[-1] < 0.05  # bending peaks at the root, vanishes at the tip
+    tri = np.array([[p.x, p.y, p.z] for p in by["surface"].points]).reshape(-1, 6, 3)
+    assert len(tri) == 2 * case.structure.members[0].elements
+    chord = np.linalg.norm(tri[:, 0] - tri[:, 1], axis=1)  # leading edge to trailing edge at a node
+    assert np.allclose(chord, case.aero.chord, rtol=1e-12)
+    assert len(by["gauges"].points) == len(case.gauges)
+    root = np.array([by["gauges"].points[0].x, by["gauges"].points[0].y, by["gauges"].points[0].z])
+    assert np.linalg.norm(root - P[0]) <= np.linalg.norm(P[1] - P[0])  # the root gauge sits at the root
+    assert len(by["lift"].points) == 2 * system.aero.n_strips
+    counts = []
+    for k in range(6):
+        s2 = dataclasses.replace(s, index=k)
+        counts.append(sum(t == "beam/markers" for t, _ in out.serialized(s2, info.evaluation, 1, 0.0)))
+    assert counts == [1, 0, 0, 1, 0, 0]
