@@ -59,6 +59,9 @@ def add_parser(sub) -> None:
     sp.add_argument("--wait-for-subscribers", type=_count, default=0, metavar="N",
                     help="hold the first message until every played topic has N subscribers (a controller "
                          "under test that starts later misses nothing)")
+    sp.add_argument("--max-gap", type=_number(False), default=60.0, metavar="S",
+                    help="a gap of more than S s of bag time between two messages is skipped, with a line "
+                         "saying so (default 60; 0: wait for every gap)")
     sp.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
                     help="everything after it goes to ROS (remapping, namespace, log level)")
 
@@ -80,7 +83,8 @@ def run(args) -> int:
             node = rn.PlayerNode(bag=str(args.bag), rate=float(args.rate), loop=bool(args.loop),
                                  start_offset=float(args.start_offset), topics=list(args.topics) or [""],
                                  clock=float(args.clock), start_paused=bool(args.start_paused),
-                                 delay=float(args.delay), wait_for_subscribers=int(args.wait_for_subscribers))
+                                 delay=float(args.delay), wait_for_subscribers=int(args.wait_for_subscribers),
+                                 max_gap=float(args.max_gap))
         except rn.ReplayError as e:  # a --ros-args -p override can still be bad
             raise CommandError(f"replay: {e}") from None
         print(rn.describe(node.plan, node.timeline.rate, node.loop), flush=True)

@@ -2,8 +2,10 @@
 
 ros2 launch is not available from PyPI; this is the small part of it the project needs:
 each node runs in its own process group; SIGINT/SIGTERM (or the end of the run) stops
-them with SIGINT, then SIGTERM, then SIGKILL after grace periods, and waits for every
-one, so no process is left behind.
+them with SIGTERM, then SIGKILL after a grace period, and waits for every one, so no
+process is left behind.  SIGTERM, not SIGINT: a node still starting its interpreter ends
+silently on SIGTERM's default action, where SIGINT would print a KeyboardInterrupt traceback;
+once started, a node takes either as a clean stop (ros/stopping.py).
 
 `namespace` puts every node, topic and service of the run under /NAME, /clock and /diagnostics
 included (remapped to /NAME/clock, /NAME/diagnostics), so that runs on one ROS domain never mix;
@@ -26,7 +28,7 @@ from . import dds
 
 SOLVER_NAME = "strainbeam_solver"
 LAUNCH_NAME = "strainbeam_launch"  # the launcher's own probe node: it claims the namespace from the start
-CLAIM_WINDOW_S = 2.0  # s (wall) of discovery before deciding that no run holds the namespace
+CLAIM_WINDOW_S = 3.0  # s (wall) of discovery before deciding that no run holds the namespace
 EXIT_CONFIG, EXIT_INTERRUPTED = 2, 130
 
 
@@ -74,17 +76,20 @@ class Probe:
         return ns == self.namespace or (self.scope and ns.startswith(self.scope))
 
     def holder(self, window: float = CLAIM_WINDOW_S, stop=lambda: False) -> str | None:
-        """The fully qualified name of a solver or another launch in our namespace, if one shows up
-        within `window` s of discovery (our own probe is listed once)."""
+        """The fully qualified name of a solver in our namespace (or of another launch holding it: its
+        solver may still be starting), if one shows up within `window` s of discovery."""
         ns = self.namespace
+        prefix = ns.rstrip("/") + "/"
         deadline = time.monotonic() + window
+        claimed = None
         while time.monotonic() < deadline and not stop():
             nodes = self.node.get_node_names_and_namespaces()
-            for name, limit in ((SOLVER_NAME, 0), (LAUNCH_NAME, 1)):
-                if sum(1 for n in nodes if n == (name, ns)) > limit:
-                    return ns.rstrip("/") + "/" + name
+            if (SOLVER_NAME, ns) in nodes:
+                return prefix + SOLVER_NAME
+            if sum(1 for n in nodes if n == (LAUNCH_NAME, ns)) > 1:  # ours is listed too
+                claimed = prefix + LAUNCH_NAME
             time.sleep(0.05)
-        return None
+        return claimed
 
     def graph_lines(self, timeout: float = 30.0, expect_nodes: int = 1, stop=lambda: False) -> list[str]:
         """Nodes and topics (with types) of the run, as the graph shows them; waits (at most `timeout`)
@@ -118,8 +123,8 @@ def _has_aero(case: str, overrides) -> bool:
     return load_case(resolve_case_path(case), list(overrides)).aero is not None
 
 
-def stop(procs, grace: float = 5.0) -> None:
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+def stop(procs, grace: float = 10.0) -> None:
+    for sig in (signal.SIGTERM, signal.SIGKILL):
         alive = [p for p in procs if p.poll() is None]
         if not alive:
             return

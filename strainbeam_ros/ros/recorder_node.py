@@ -107,6 +107,10 @@ class RecorderNode(Node):
             raise ValueError(f"parameter stamp_window: must be > 0 s, got {p['stamp_window']}")
         self.clock_topic = self._resolve(CLOCK_TOPIC)  # /NAME/clock when launched in a namespace
         self.resets = 0
+        self.last_stamp: dict[str, int] = {}  # per stamped topic
+        # messages whose stamp went back on their topic: a reset's initial state arrives before its /clock
+        # (the solver publishes /clock last), so they wait for the next /clock to know their log time
+        self.held: list = []
         self.subs: dict[str, object] = {}
         self.skipped: set[str] = set()  # topics that cannot be recorded (warned once)
         # sim time for types without a stamp; best effort matches reliable and best-effort publishers
@@ -143,6 +147,13 @@ class RecorderNode(Node):
         elif t > self.clock_ns:
             self.clock_step_ns = t - self.clock_ns
         self.clock_ns = t
+        self.release()
+
+    def release(self) -> None:
+        """Write the held messages, now that the clock has said whether a reset came."""
+        held, self.held = self.held, []
+        for topic, t, data in held:
+            self.bag.write(topic, self.log_time(t), data)
 
     def log_time(self, stamp: int | None) -> int:
         if stamp is None or abs(stamp - self.clock_ns) > self.window_ns:
@@ -206,6 +217,12 @@ class RecorderNode(Node):
             t = leading_stamp_ns(data, stamped) if stamped is not None else None
             if is_clock:  # the recorded copy may be taken before the followed one
                 self._follow(t)
+            elif t is not None:
+                prev = self.last_stamp.get(topic)
+                self.last_stamp[topic] = t
+                if prev is not None and t < prev:
+                    self.held.append((topic, t, data))
+                    return
             self.bag.write(topic, self.log_time(t), data)  # BagWriteError leaves spin_once and stops the node
 
         return on_message
@@ -243,6 +260,7 @@ def main(args=None) -> int:
             while not stop and rclpy.ok():
                 executor.spin_once(timeout_sec=0.1)
             _drain(executor, node)
+            node.release()
         except BagWriteError as e:
             node.get_logger().error(f"recording stopped: {e}")
             code = 1

@@ -16,7 +16,9 @@ message until every played topic has this many subscribers).  Run it as
 
 Timing: a message of log time t is due at wall time wall0 + (t - bag0) / rate on the
 monotonic clock, where (bag0, wall0) is an anchor set at start and again on every resume,
-seek, rate change and loop; publishing late never shifts later messages.
+seek, rate change and loop; publishing late never shifts later messages.  A gap of more than
+`max_gap` s of bag time between two messages (a message logged far from the others) is not
+waited for: the player says so in one line and goes on with the next message, so any bag ends.
 With `clock`, /clock is made from the bag time and a recorded /clock topic is not replayed
 (one clock, which follows pause, seek and rate).
 """
@@ -53,7 +55,9 @@ PARAMETERS = {
     "start_paused": False,
     "delay": 0.0,  # s of wall time before playing (lets late subscribers match)
     "wait_for_subscribers": 0,  # hold the first message until each played topic has this many
+    "max_gap": 60.0,  # s of bag time: a longer gap between two messages is skipped, not waited for (0: never)
 }
+ABSURD_SPAN_S = 1e6  # s of bag time (11.6 days): a simulation's bag that long was stamped wrong somewhere
 
 
 class ReplayError(Exception):
@@ -297,12 +301,20 @@ class PlayerNode(Node):
         self.loop = bool(p["loop"])
         self.delay_s = _check_number("delay", p["delay"], positive=False)
         self.wait_for = int(p["wait_for_subscribers"])
+        self.max_gap_ns = round(_check_number("max_gap", p["max_gap"], positive=False) * 1e9)
+        self.gaps_skipped = 0
         if self.wait_for < 0:
             raise ReplayError(f"wait_for_subscribers must be >= 0, got {self.wait_for}")
         for topic, reason in self.plan.skipped:
             self.get_logger().warning(f"not replaying {topic}: {reason}")
         if self.plan.missing:
             self.get_logger().warning(missing_files_message(self.plan.path, self.plan.missing))
+        span = (self.plan.bag_end_ns - self.plan.bag_start_ns) / 1e9
+        if span > ABSURD_SPAN_S:
+            self.get_logger().warning(
+                f"bag {self.plan.path} spans {span:.6g} s of bag time, which looks absurd (a message logged "
+                f"far from the others?): gaps over {self.max_gap_ns / 1e9:g} s are skipped"
+                if self.max_gap_ns else f"bag {self.plan.path} spans {span:.6g} s of bag time, which looks absurd")
         self.pubs = {t.topic: self.create_publisher(message_class(t.type_name), t.topic, t.qos)
                      for t in self.plan.tracks.values()}
         self.pub_clock = (self.create_publisher(Clock, CLOCK_TOPIC, self.plan.clock_qos)
@@ -408,6 +420,7 @@ class PlayerNode(Node):
                 tl.anchor(tl.bag0, time.monotonic_ns())  # the bag (or a seek's time) starts now
         period = round(1e9 / pl.clock_hz) if pl.clock_hz else 0
         next_tick = time.monotonic_ns()
+        last = None  # log time of the latest message published (this pass)
         while True:
             # one decision per pass under the lock, publishing included, so that a message is
             # never sent after a pause (or seek) has been answered
@@ -416,6 +429,7 @@ class PlayerNode(Node):
                     return
                 now = time.monotonic_ns()
                 if self._seek_to is not None:
+                    last = None
                     _close(it)
                     it = self._open(self._seek_to) if pl.tracks else iter(())
                     # read ahead now (while paused, too): finding the place in the file is
@@ -434,6 +448,8 @@ class PlayerNode(Node):
                     if pending is None:
                         # the selection may end before the bag does: the bag's end is the end
                         # (so a loop lasts the bag's duration and the clock runs to the end)
+                        if self._gap(last, pl.bag_end_ns, now):
+                            last = pl.bag_end_ns
                         end = tl.wall_of(pl.bag_end_ns)
                         if now < end:
                             wake = min(end, next_tick) if period else end
@@ -445,15 +461,30 @@ class PlayerNode(Node):
                         _close(it)
                         it = self._open(pl.start_ns) if pl.tracks else iter(())
                         tl.anchor(pl.start_ns, end)
+                        last = None
                         continue
+                self._gap(last, pending.log_time_ns, now)
                 due = tl.wall_of(pending.log_time_ns)
                 if now >= due:
                     self.pubs[pending.topic].publish(pending.data)
                     self.published += 1
+                    last = pending.log_time_ns
                     pending = None
                     continue
                 wake = min(due, next_tick) if period else due
                 cond.wait(timeout=(wake - now) / 1e9)
+
+    def _gap(self, last: int | None, t: int, now: int) -> bool:
+        """Bag time `t` more than max_gap after the latest message published: it is due now (one line)."""
+        if last is None or not self.max_gap_ns or t - last <= self.max_gap_ns:
+            return False
+        if self.timeline.bag_at(now) >= t:
+            return False
+        self.gaps_skipped += 1
+        self.timeline.anchor(t, now)
+        self.get_logger().warning(f"skipping {(t - last) / 1e9:.6g} s of bag time without messages "
+                                  f"(from {last / 1e9:.6g} s to {t / 1e9:.6g} s)")
+        return True
 
     def flush(self, timeout_s: float = 1.0) -> None:
         """Give reliable subscribers the last messages before the process ends."""

@@ -4,9 +4,12 @@ rclpy's own handlers shut the context down from inside the signal handler, while
 may be in the middle of a publish or a callback: that publish then raises `RCLError: publisher's
 context is invalid`, a spin `ExternalShutdownException`.  Here the context stays valid until the
 node's `main()` has left its loop: the handler raises `StopRequested` (a BaseException, so that no
-`except Exception` of a callback swallows it) at the next Python instruction of the main thread,
-`main()` catches it, destroys the node and shuts the context down itself.  Further signals are
-ignored while the node finalizes (the launcher escalates to SIGKILL after its grace period).
+`except Exception` of a callback swallows it) in the main thread, `main()` catches it, destroys
+the node and shuts the context down itself.  Python code that C calls back (a message's
+constructor while rclpy converts a message taken, llvmlite's callbacks while numba compiles)
+cannot pass an exception on: C prints it and carries on.  A signal that lands there is kept and
+raised at the next instruction outside such code (retried by SIGALRM every 20 ms).  Further
+signals are ignored while the node finalizes (the launcher escalates to SIGKILL after its grace).
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stopping.install()
@@ -23,6 +26,9 @@ from __future__ import annotations
 import signal
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+RETRY_S = 0.02
+# where a raise would be printed and dropped by the C code that called in
+_CALLED_FROM_C = ("/msg/_", "/srv/_", "/action/_", "/llvmlite/", "/ctypes/")
 
 
 class StopRequested(BaseException):
@@ -35,20 +41,43 @@ class StopRequested(BaseException):
         return 130 if self.signum == signal.SIGINT else 0
 
 
-def _raise(signum, frame):
-    for s in SIGNALS:
-        signal.signal(s, signal.SIG_IGN)
-    raise StopRequested(signum)
+_requested: list[int] = []  # the signal received, until raised
+
+
+def _called_from_c(frame) -> bool:
+    while frame is not None:
+        name = frame.f_code.co_filename
+        if any(m in name for m in _CALLED_FROM_C):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _handle(signum, frame):
+    if signum in SIGNALS:
+        if _requested:
+            return
+        _requested.append(signum)
+        for s in SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+    if not _requested:
+        return
+    if _called_from_c(frame):
+        signal.setitimer(signal.ITIMER_REAL, RETRY_S)
+        return
+    raise StopRequested(_requested.pop())
 
 
 def install() -> None:
     """SIGINT and SIGTERM raise StopRequested once (call after rclpy.init with SignalHandlerOptions.NO)."""
-    for s in SIGNALS:
-        signal.signal(s, _raise)
+    _requested.clear()
+    for s in (*SIGNALS, signal.SIGALRM):
+        signal.signal(s, _handle)
 
 
 def ignore() -> None:
     """From here on (finalizing) a signal changes nothing."""
+    signal.setitimer(signal.ITIMER_REAL, 0)
     for s in SIGNALS:
         signal.signal(s, signal.SIG_IGN)
 
