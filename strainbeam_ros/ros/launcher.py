@@ -211,7 +211,10 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         if died is not None:
             code = procs[names.index(died)].returncode
             print(f"{died} exited with code {code}: stopping the run", file=out, flush=True)
-        stop(procs)
+        # the recorder last: it takes what the others publish while they finalize
+        recorder = [p for n, p in zip(names, procs) if n == "recorder"]
+        stop([p for p in procs if p not in recorder])
+        stop(recorder)
         codes = [p.wait() for p in procs]
         print(f"stopped: exit codes {codes}", file=out, flush=True)
         if died is not None:
