@@ -85,7 +85,7 @@ MUTANTS = (
            "0 if publish_time_ns is None else int(publish_time_ns)",
            (BAG_TIMES,), "default publish time 0 in every bag"),
     Mutant("T06", "strainbeam_ros/ros/launcher.py",
-           '"exclude": "[/rosout,/parameter_events,/aero/motion,/aero/loads]"',
+           '"exclude": "[/rosout,/parameter_events,aero/motion,aero/loads]"',
            '"exclude": "[/rosout,/parameter_events]"',
            (T + "ros/test_record_equivalence.py",), "the recorder no longer excluding the solver-aero protocol topics"),
     Mutant("T07", "strainbeam_ros/core/aero/strips.py",
