@@ -2,7 +2,8 @@
 
     speed-up     the shipped flutter-vs-pitch sweep (config/sweeps/hale_flutter_vs_pitch.yaml, 6 points)
                  on a LocalCluster of 2 workers vs 1, --repeat times alternating; medians, the overhead per
-                 task ((workers x wall - sum of the points' own wall times) / points) and the load average
+                 task ((workers x wall - sum of the points' own wall times) / points), the share of a core
+                 each worker got (the points' CPU time over workers x wall) and the load average
     external     the same sweep through a separately started `dask scheduler` + 2 `dask worker` processes:
                  identical figures to the local run?
     killed       a worker SIGKILLed while it holds a point (external cluster): points ok / failed / missing
@@ -56,7 +57,9 @@ def timed(spec, client, workers, tmp):
     rep = runner.run_sweep(spec, Path(tempfile.mkdtemp(dir=tmp)), client)
     assert rep.ok == len(spec.points), [r.get("error") for r in rep.rows]
     return {"workers": workers, "wall_s": rep.wall_time_s, "overhead_per_task_s": runner.overhead_per_task(rep, workers),
-            "point_s": sum(r["wall_time_s"] for r in rep.rows) / len(rep.rows), "load_before": before,
+            "point_s": sum(r["wall_time_s"] for r in rep.rows) / len(rep.rows),
+            # the share of a core each worker got: below 1 when other work on the machine competes
+            "cpu_share": sum(r["cpu_time_s"] for r in rep.rows) / (workers * rep.wall_time_s), "load_before": before,
             "load_after": _load(), "rows": rep.rows}
 
 
@@ -178,6 +181,7 @@ def main(argv=None):
                       "median_overhead_per_task_s": {n: statistics.median(r["overhead_per_task_s"] for r in runs[n])
                                                      for n in runs},
                       "median_point_s": {n: statistics.median(r["point_s"] for r in runs[n]) for n in runs},
+                      "cpu_share": {n: [r["cpu_share"] for r in runs[n]] for n in runs},
                       "loads": {n: [(r["load_before"], r["load_after"]) for r in runs[n]] for n in runs},
                       "walls": {n: [r["wall_s"] for r in runs[n]] for n in runs}}
     sp = res["speedup"]
@@ -194,6 +198,8 @@ def main(argv=None):
         f"  overhead per task (median): 1 worker {sp['median_overhead_per_task_s'][1]:.3f} s, "
         f"2 workers {sp['median_overhead_per_task_s'][2]:.3f} s; a point's own time (median of run means): "
         f"{sp['median_point_s'][1]:.1f} s (1 worker), {sp['median_point_s'][2]:.1f} s (2 workers)",
+        "  share of a core each worker got (sum of the points' CPU time / (workers x wall)): "
+        + "; ".join(f"{n}w " + ", ".join(f"{x:.2f}" for x in sp["cpu_share"][n]) for n in (1, 2)),
         "  load average (1, 5, 15 min) before -> after each run: "
         + "; ".join(f"{n}w {b}->{a}" for n in (1, 2) for b, a in sp["loads"][n]),
         f"external scheduler (dask scheduler + 2 dask worker): identical figures to the local run: "
