@@ -122,6 +122,12 @@ def timeseries_csv(result: TransientResult, free: bool) -> str:
         cols += ["body_vx", "body_vy", "body_vz"]
         bv = arr["body_velocity"]
         parts.append(bv if len(bv) == n else np.full((n, 3), np.nan))
+    # the invariants last, so the columns above keep their places
+    for k in INVARIANT_FIELDS:
+        three = k.endswith("momentum")
+        cols += [f"{k}_{a}" for a in "xyz"] if three else [k]
+        v = arr[k]
+        parts.append(v if len(v) == n else np.full((n, 3 if three else 1), np.nan))
     buf = io.StringIO()
     buf.write(",".join(cols) + "\n")
     if n:

@@ -125,7 +125,7 @@ def test_simulate_out_writes_three_files_and_a_bag(repo_root, tmp_path):
     assert s["case"] == "cantilever_1m" and s["steps"] == 10 and s["error"] is None
     assert s["dt"] == 1e-3 and s["duration"] == 0.01
     rows = list(csv.reader((out / "timeseries.csv").open()))
-    assert rows[0] == ["t", "tip_dx", "tip_dy", "tip_dz", "tip_vx", "tip_vy", "tip_vz"]
+    assert rows[0][:7] == ["t", "tip_dx", "tip_dy", "tip_dz", "tip_vx", "tip_vy", "tip_vz"]  # then the invariants
     assert len(rows) == 12
     with np.load(out / "result.npz") as z:
         for k in ("t", "tip_displacement", "tip_velocity", "nodes", "eps", "body_velocity", "momentum",
@@ -142,7 +142,7 @@ def test_simulate_free_beam_modal_json(repo_root, tmp_path):
     assert d["steps"] == 2 and d["solver"] == "modal" and d["dof"] == 2 + 6
     assert np.asarray(d["body_velocity"]).shape == (3, 3)
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
-    assert header[-3:] == ["body_vx", "body_vy", "body_vz"]
+    assert header[7:10] == ["body_vx", "body_vy", "body_vz"]
 
 
 def test_simulate_nonconvergence_writes_partial_and_exits_3(repo_root, tmp_path):

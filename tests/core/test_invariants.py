@@ -235,3 +235,23 @@ def test_work_record_of_a_self_stepped_run_counts_the_commanded_loads():
     assert abs(inv["energy_balance"]) < 1e-5 * inv["external_work"]  # measured 3e-6
     off = blind.invariants(s, info.evaluation)
     assert off["external_work"] == 0.0 and off["energy_balance"] == pytest.approx(inv["external_work"], rel=1e-4)
+
+
+def test_timeseries_csv_carries_the_invariants_after_the_kinematics(tmp_path):
+    import csv
+
+    from strainbeam_ros.io.results import write_results
+
+    c = case("free_beam_6m", "structure.gravity=[0,0,-9.81]")
+    r = _run(c, 0.01, 0.0025)
+    write_results(tmp_path, r, c)
+    rows = list(csv.reader((tmp_path / "timeseries.csv").open()))
+    head = rows[0]
+    assert head[:10] == ["t", "tip_dx", "tip_dy", "tip_dz", "tip_vx", "tip_vy", "tip_vz", "body_vx", "body_vy", "body_vz"]
+    assert head[10:] == ["momentum_x", "momentum_y", "momentum_z", "angular_momentum_x", "angular_momentum_y",
+                         "angular_momentum_z", "kinetic_energy", "strain_energy", "gravity_potential",
+                         "external_work", "damping_work", "energy_balance"]
+    data = np.array(rows[1:], float)
+    assert data.shape == (5, 22)
+    np.testing.assert_allclose(data[:, head.index("energy_balance")], r.energy_balance, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(data[:, 13:16], np.array(r.angular_momentum), rtol=1e-9, atol=1e-15)
