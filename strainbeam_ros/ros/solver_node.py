@@ -312,10 +312,11 @@ class SolverNode(Node):
     # ---- services ----
 
     def _srv(self, action, text):
+        """A Trigger service doing `action` (which returns the reason when it could not)."""
         def cb(request, response):
-            action()
-            response.success = True
-            response.message = f"{text} (step {self.state.index}, t = {self.state.t:.6g} s)"
+            error = action()
+            response.success = error is None
+            response.message = error or f"{text} (step {self.state.index}, t = {self.state.t:.6g} s)"
             return response
         return cb
 
@@ -378,9 +379,18 @@ class SolverNode(Node):
         self.paused = True
         self._end_step_requests("paused")
 
-    def _reset_now(self):
-        self.reset()
+    def _reset_now(self) -> str | None:
+        try:
+            self.reset()
+        except (partitioned.CouplingError, solvers.SolverError, ga.ConvergenceError) as e:
+            # the initial state needs the aero node (node mode): without an answer the run cannot go on
+            self.failed = f"reset: initial state: {e}"
+            self.get_logger().error(f"solver stopped: {self.failed}")
+            self._diagnose(level=2, message=f"solver stopped: {self.failed}")
+            self._end_step_requests(self.failed)
+            return self.failed
         self._end_step_requests("reset")  # answered with the state after the call: the new start
+        return None
 
     def reset(self):
         self.state = solvers.initial(self.system, self.case)
