@@ -30,11 +30,21 @@ HALE_OFFLINE_TOPICS = {
     "/body/odom": "nav_msgs/msg/Odometry",
     "/aero/state": "strainbeam_msgs/msg/AeroState",
     "/clock": "rosgraph_msgs/msg/Clock",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/beam/markers": "visualization_msgs/msg/MarkerArray",
 }
 
 
 def _stamp_ns(msg) -> int:
-    st = msg.clock if hasattr(msg, "clock") else msg.header.stamp
+    """The message's own stamp: its header's (Clock: the clock), a TFMessage's or MarkerArray's first
+    element's."""
+    if hasattr(msg, "clock"):
+        st = msg.clock
+    elif hasattr(msg, "header"):
+        st = msg.header.stamp
+    else:
+        st = (msg.transforms if hasattr(msg, "transforms") else msg.markers)[0].header.stamp
     return st.sec * 1_000_000_000 + st.nanosec
 
 
@@ -62,6 +72,10 @@ def test_every_message_is_logged_and_published_at_its_own_stamp(offline_bag):
     for topic, times in per_topic.items():
         if topic == "/diagnostics":
             assert times == [k * DT_NS for k in range(STEPS + 1) if k % 10 == 0 or k == STEPS], topic
+        elif topic == "/tf_static":
+            assert times == [0], topic  # once per run
+        elif topic == "/beam/markers":
+            assert times == [k * DT_NS for k in range(0, STEPS + 1, 3)], topic  # 30 Hz at dt = 10 ms
         else:
             assert times == [k * DT_NS for k in range(STEPS + 1)], topic  # the initial state and every step
 

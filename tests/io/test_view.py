@@ -85,6 +85,8 @@ def test_columns_equal_mcap_ros2_and_rclpy_for_every_field_of_every_message(bag)
             elif isinstance(values[0], (list, tuple)) and values[0] and isinstance(values[0][0], str):
                 star = path + "[*]"
                 assert c.strings(star) == [list(v) for v in values], (topic, path)
+            elif isinstance(values[0], (list, tuple)) and not any(values):
+                continue  # a sequence of structs empty in every message (a marker's uv_coordinates): no columns
             elif isinstance(values[0], (list, tuple, bytes)) or hasattr(values[0], "tolist"):
                 got = c.ragged(path)
                 for g, v in zip(got, values):
