@@ -276,20 +276,29 @@ class RerunBridge(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    from rclpy.signals import SignalHandlerOptions
+
+    from . import stopping
+
+    # a signal ends the node between two instructions with the context still valid (ros/stopping.py)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping.install()
     node = None
     try:
         node = RerunBridge()
         node.get_logger().info("streaming to " + "; ".join(node.sinks_info))
         print("rerun bridge: streaming to " + "; ".join(node.sinks_info), flush=True)
-        rclpy.spin(node)
+        stopping.spin(node)
         return 0
+    except stopping.StopRequested as e:
+        return e.code
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         return 0
     except (BridgeError, ConfigError) as e:
         print(f"rerun_bridge: error: {' '.join(str(e).split())}", file=sys.stderr, flush=True)
         return 2
     finally:
+        stopping.ignore()
         if node is not None:
             node.close()
             print(f"rerun bridge: {node.samples} beam samples sent", flush=True)

@@ -166,7 +166,12 @@ def test_a_signal_to_a_node_alone_stops_it_without_a_traceback(tmp_path, module,
     dom = graph_domain()
     node = {"solver_node": "strainbeam_solver", "aero_node": "strainbeam_aero",
             "controller_node": "strainbeam_controller", "recorder_node": "strainbeam_recorder"}[module]
-    p = spawn(dom, module, *[q.format(tmp=tmp_path) for q in params])
+    # the environment of a user's shell: no profile named; the node applies the loopback profile itself
+    env = {k: v for k, v in graph_env(dom).items() if not k.startswith(("FASTRTPS_", "STRAINBEAM_DDS"))}
+    args = [sys.executable, "-m", f"strainbeam_ros.ros.{module}", "--ros-args"]
+    for q in params:
+        args += ["-p", q.format(tmp=tmp_path)]
+    p = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=dom)
     try:
@@ -176,6 +181,8 @@ def test_a_signal_to_a_node_alone_stops_it_without_a_traceback(tmp_path, module,
                 node not in [n for n, _ in probe.get_node_names_and_namespaces()]:
             time.sleep(0.05)
         assert p.poll() is None, p.stdout.read()
+        socks = _inet_sockets(p.pid)
+        assert socks and all(a in LOOPBACK for _, a in socks), socks  # loopback only, started alone
         p.send_signal(sig)
         code = p.wait(timeout=60)
     finally:

@@ -28,6 +28,15 @@ STEPPED = ["/beam/poses", "/beam/state", "/body/odom", "/clock"]  # published ev
 TOPICS = STEPPED + ["/diagnostics"]
 
 
+def _solver_topics():
+    """Every topic the solver publishes for the case (wait_for_all_topics holds it until each is heard)."""
+    from strainbeam_ros.config import load_case, resolve_case_path
+    from strainbeam_ros.ros import outputs
+
+    case = load_case(resolve_case_path("cantilever_1m"))
+    return sorted({"/" + t.lstrip("/") for t in outputs.topic_types(case, False)} | set(TOPICS))
+
+
 def _env(domain):
     return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                 ROS_PYTHON_CHECK_FIELDS="1", OPENBLAS_NUM_THREADS="1")
@@ -94,12 +103,14 @@ def _recorded_run(tmp_path, recorder_params, gate_topics=TOPICS):
 
 def _check_log_time_is_the_stamp(messages):
     for m in messages:
+        if not bag.has_leading_stamp(m.type_name):
+            continue  # (tf, markers) logged at the followed /clock
         msg = deserialize_message(m.data, message_class(m.type_name))
         st = msg.clock if m.topic == "/clock" else msg.header.stamp
         assert m.log_time_ns == st.sec * 1_000_000_000 + st.nanosec, m.topic
 
 
-@pytest.mark.parametrize("sig, params", [(signal.SIGINT, ["topics:=[" + ",".join(TOPICS) + "]"]),
+@pytest.mark.parametrize("sig, params", [(signal.SIGINT, ["topics:=[" + ",".join(_solver_topics()) + "]"]),
                                          (signal.SIGTERM, [])], ids=["sigint-selected", "sigterm-all"])
 def test_a_signal_finalizes_the_bag_with_every_step_at_its_stamp(tmp_path, sig, params):
     rec, poses = _recorded_run(tmp_path, params)
@@ -154,15 +165,15 @@ def test_after_sigkill_repair_loses_less_than_max_chunk_duration(tmp_path):
 
 
 def test_a_write_error_is_logged_and_the_node_exits_non_zero(tmp_path):
-    # the kernel refuses to grow the file past 20 kB (EFBIG: the same path as a full disk)
+    # the kernel refuses to grow the file past 100 kB (EFBIG: the same path as a full disk); the run
+    # writes megabytes
     def limit():
-        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, resource.RLIM_INFINITY))
+        resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, resource.RLIM_INFINITY))
 
     domain = graph_domain()
     rec = _node("recorder_node", domain, [f"output:={tmp_path / 'run'}", "compression:=none",
                                           "chunk_size:=4096"], preexec_fn=limit)
-    solver = _node("solver_node", domain, ["case:=cantilever_1m", f"duration:={STEPS * 1e-3}",
-                                           "wait_for_subscribers:=1"])
+    solver = _node("solver_node", domain, ["case:=cantilever_1m", "duration:=0.5", "wait_for_subscribers:=1"])
     try:
         out = rec.communicate(timeout=60)[0]
     finally:
