@@ -60,10 +60,15 @@ def test_a_solver_run_streams_into_the_saved_recording(tmp_path):
     try:
         # the probe hears /clock only (the bridge does not subscribe it); the solver holds its first
         # publish until the bridge's beam/poses subscription and a subscriber of every other topic
-        # (the bridge's beam/state and body/odom, the probe's /clock) are matched on its side
+        # (the bridge's beam/state and body/odom, the probe's /clock, tf and markers) are matched on its side
         probe = rclpy.create_node("probe", context=ctx)
         clocks = []
         probe.create_subscription(Clock, "/clock", clocks.append, 100)
+        from strainbeam_ros.ros import messages, outputs
+
+        for topic in ("tf", "tf_static", "beam/markers"):  # the viewer outputs the bridge does not take
+            probe.create_subscription(messages.message_class(outputs.TOPIC_TYPES[topic]), topic, lambda m: None,
+                                      outputs.publisher_qos(topic))
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(probe)
         solver = _node("strainbeam_ros.ros.solver_node", env, "case:=cantilever_1m",
@@ -78,7 +83,7 @@ def test_a_solver_run_streams_into_the_saved_recording(tmp_path):
         bridge.send_signal(signal.SIGINT)
         text = bridge.communicate(timeout=30)[0]
         rclpy.shutdown(context=ctx)
-    assert bridge.returncode == 0, text
+    assert bridge.returncode == 130, text  # stopped by SIGINT (ros/stopping.py)
     assert "streaming to file" in text and f"{STEPS + 1} beam samples sent" in text, text
     r = subprocess.run([rv.viewer_binary(), "rrd", "verify", str(out)], capture_output=True, text=True, env=env,
                        timeout=60)
