@@ -34,6 +34,21 @@ PARAMETERS = {
 CLOCK_TOPIC = "/clock"
 
 
+def _Listener():
+    """Says on stdout when a client's subscription to a topic is in effect (the server forwards that topic
+    to it from then on): a user sees the client connect, a test knows when to start stepping."""
+    import foxglove
+
+    class Listener(foxglove.ServerListener):
+        def on_subscribe(self, client, channel) -> None:
+            print(f"strainbeam foxglove_bridge: client {client.id} subscribed to {channel.topic}", flush=True)
+
+        def on_unsubscribe(self, client, channel) -> None:
+            print(f"strainbeam foxglove_bridge: client {client.id} unsubscribed from {channel.topic}", flush=True)
+
+    return Listener()
+
+
 class FoxgloveBridge(Node):
     def __init__(self):
         super().__init__("strainbeam_foxglove")
@@ -45,7 +60,8 @@ class FoxgloveBridge(Node):
         self.params = p
         self._fox = foxglove
         self.server = foxglove.start_server(name="strainbeam_ros", host=p["host"], port=int(p["port"]),
-                                            capabilities=[foxglove.Capability.Time])
+                                            capabilities=[foxglove.Capability.Time],
+                                            server_listener=_Listener())
         self.wanted = {self.resolve_topic_name(t) for t in p["topics"] if t}
         self.exclude = {self.resolve_topic_name(t) for t in p["exclude"] if t}
         ns = self.get_namespace()

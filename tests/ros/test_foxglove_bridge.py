@@ -52,7 +52,7 @@ def _port(proc, seen, timeout=120.0):
             return int(m.group(2))
 
 
-async def _client(port, want_topics, step):
+async def _client(port, want_topics, step, printed):
     """Connect, wait for the advertisements of want_topics, subscribe to them, then step() and collect
     the forwarded messages until every topic has the last step's (the initial state's too, if it left
     after the subscription)."""
@@ -72,6 +72,9 @@ async def _client(port, want_topics, step):
                 if c["topic"] in want_topics]
         topic_of = {s["id"]: channels[s["channelId"]]["topic"] for s in subs}
         await ws.write_message(json.dumps({"op": "subscribe", "subscriptions": subs}))
+        # the server forwards a topic once it has taken the subscription: the bridge says so
+        while not all(any(f"subscribed to {t}\n" in line for line in printed) for t in want_topics):
+            await asyncio.sleep(0.05)  # polling a list the reader thread fills; bounded by the test's timeout
         await asyncio.get_running_loop().run_in_executor(None, step)
         last = round(STEPS * DT * 1e9)
         while not all(got.get(t) and got[t][-1][0] == last for t in want_topics):
@@ -109,7 +112,7 @@ def test_the_bridge_advertises_every_topic_and_forwards_the_bags_bytes(tmp_path)
             assert fut.result() is not None and fut.result().success, fut.result()
 
         want = ["/beam/poses", "/beam/state", "/tf", "/clock", "/body/odom"]
-        channels, got = asyncio.run(_client(port, want, step))
+        channels, got = asyncio.run(asyncio.wait_for(_client(port, want, step, printed), 300))
     finally:
         for p in (solver, bridge):
             if p.poll() is None:
