@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 
 import rclpy
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 
 from ..core.aero.partitioned import COMMIT, INITIAL, STATIC, CouplingError, Pending
@@ -28,9 +29,13 @@ class AeroLink:
         self.node = rclpy.create_node("strainbeam_solver_aero_link", namespace=namespace or "/", context=context)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
-        self.pub = self.node.create_publisher(StripMotion, "aero/motion", COUPLING_QOS)
+        # no QoS event handlers: this node's executor waits for every reply, and each handler is one more
+        # entity in that wait
+        self.pub = self.node.create_publisher(StripMotion, "aero/motion", COUPLING_QOS,
+                                              event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         # raw subscription, parsed from the bytes (ros/messages.py): no message objects on the coupling
-        self.node.create_subscription(StripLoads, "aero/loads", self._on_loads, COUPLING_QOS, raw=True)
+        self.node.create_subscription(StripLoads, "aero/loads", self._on_loads, COUPLING_QOS, raw=True,
+                                      event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self.frame_id = frame_id
         self.timeout = timeout
         self.startup_timeout = startup_timeout

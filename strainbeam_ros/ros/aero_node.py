@@ -17,6 +17,7 @@ from dataclasses import replace
 
 import rclpy
 import rclpy.executors
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -55,14 +56,17 @@ class AeroNode(Node):
         self.server = pt.InflowServer(self.model, ga.AlphaParams.of(self.case.transient))
         self.members = [asm.structure.members[m].name for m in self.case.aero.members]
         self.body = p["frame_prefix"] + frames.BODY_FRAME
-        self.pub_loads = self.create_publisher(StripLoads, "aero/loads", COUPLING_QOS)
+        # no QoS event handlers: every answer goes through one executor wait, and each handler is one more
+        # entity in it (ros/solver_node.py measured the cost)
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
+        self.pub_loads = self.create_publisher(StripLoads, "aero/loads", COUPLING_QOS, event_callbacks=quiet)
         # transient-local: the solver sees a recorder's subscription before this node has matched it
         # (discovery is pairwise), so the last 100 states (1 s at 10 ms steps) are kept for transient-local
         # subscribers that match late (the recorder adopts the offered durability)
-        self.pub_state = self.create_publisher(AeroState, "aero/state", STATE_QOS)
+        self.pub_state = self.create_publisher(AeroState, "aero/state", STATE_QOS, event_callbacks=quiet)
         # raw subscription, parsed from the bytes (ros/messages.py): no message objects on the coupling
-        self.create_subscription(StripMotion, "aero/motion", self._on_raw_motion, COUPLING_QOS,
-                                 raw=True)
+        self.create_subscription(StripMotion, "aero/motion", self._on_raw_motion, COUPLING_QOS, raw=True,
+                                 event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self.wind = None  # (start time ns, wind in G): this node owns the aerodynamics, so it applies it
         if self.case.aero.wind_input:
             from geometry_msgs.msg import Vector3Stamped
