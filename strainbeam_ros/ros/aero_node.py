@@ -135,6 +135,7 @@ def main(args=None):
         return 0
     finally:
         stopping.ignore()
+        stopping.flush(node, 2.0)  # the last aero states reach a lagging recorder before the writer goes
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

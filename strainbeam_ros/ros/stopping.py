@@ -94,3 +94,24 @@ def spin(node, period: float = 0.1) -> None:
             executor.spin_once(timeout_sec=period)
     finally:
         executor.remove_node(node)
+
+
+def flush(node, timeout_s: float = 5.0) -> bool:
+    """Wait (at most `timeout_s` in all) until every reliable subscriber has acknowledged what the node's
+    publishers sent: a process that ends sooner takes with it what a lagging subscriber (a recorder
+    on a loaded machine) had not received yet.  True if everything was acknowledged."""
+    import time
+
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + timeout_s
+    done = True
+    for pub in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return False
+        try:
+            done = bool(pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))) and done
+        except Exception:  # a context already shut down: nothing more can leave
+            return False
+    return done

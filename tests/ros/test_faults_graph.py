@@ -251,9 +251,11 @@ def test_two_namespaced_launches_on_one_domain_complete_and_record_only_themselv
 def test_a_second_launch_in_a_namespace_taken_refuses_in_one_line():
     dom = graph_domain()
     first = _launch(dom, "cantilever_1m", "--pace", "lockstep", "--set", "structure.elements=5")
+    others = []
     try:
         first.wait_line(r"/beam/poses  \[")
         second = _launch(dom, "cantilever_1m", "--pace", "lockstep", "--set", "structure.elements=5")
+        others.append(second)
         code = second.finish(timeout=120)
         text = second.text
         assert _clean(text), text
@@ -264,11 +266,13 @@ def test_a_second_launch_in_a_namespace_taken_refuses_in_one_line():
         # in its own namespace the same case runs beside the first
         third = _launch(dom, "cantilever_1m", "--duration", "0.05", "--set", "structure.elements=5",
                         "--namespace", "other")
+        others.append(third)
         assert third.finish(timeout=300) == 0, third.text
         assert _clean(third.text)
         assert first.p.poll() is None  # the first run was not disturbed
     finally:
-        first.kill()
+        for p in [first, *others]:  # a failed check must not leave a launch (and its nodes) running
+            p.kill()
 
 
 # ---- bags that cannot be poisoned ---------------------------------------------------------------

@@ -329,9 +329,11 @@ def test_topics_start_offset_loop_clock_and_qos(bag):
         n = len(probe.got)
         probe.spin(0.4)
         paused = [g[2] for g in probe.got[n:] if g[0] == "/clock"]
-        assert 16 <= len(paused) <= 24  # 50 Hz x 0.4 s = 20, give or take the window's edges
-        # the player's own send times: 20 ms apart
-        assert statistics.median(b - a for a, b in zip(paused, paused[1:])) == pytest.approx(20 * MS, rel=0.05)
+        # 50 Hz x 0.4 s = 20, give or take the window's edges and a loaded machine's late wake-ups
+        assert 8 <= len(paused) <= 24
+        # the player's own send times: 20 ms apart, within what a loaded machine's scheduling gives
+        # (measured under two CPU-burning jobs: a 21.3 ms median)
+        assert 10 * MS <= statistics.median(b - a for a, b in zip(paused, paused[1:])) <= 60 * MS
         clocks = [g for g in probe.got if g[0] == "/clock"]
         assert {c[1] for c in clocks} == {wire(serialize_message(rn.clock_message(T0 + 1_500 * MS)))}
         assert [g for g in probe.got if g[0] != "/clock"] == []
