@@ -38,7 +38,7 @@ from typing import Callable, NamedTuple
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -233,10 +233,15 @@ class SolverNode(Node):
         publish_aero = self.case.aero is not None and self.link is None
         self.out = outputs.Outputs(self.case, self.system, p["frame_prefix"],
                                    self.embedded_aero if publish_aero else None)
-        self.pubs = {topic: self.create_publisher(messages.message_class(ty), topic, outputs.publisher_qos(topic))
+        # no QoS event handlers on the outputs: each is one more entity in every wait of the step loop's spin
+        # (measured: 14 publishers with rclpy's default handlers double a spin_once, 0.1 -> 0.3 ms); a
+        # subscriber with an incompatible QoS still warns on its side
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
+        self.pubs = {topic: self.create_publisher(messages.message_class(ty), topic, outputs.publisher_qos(topic),
+                                                  event_callbacks=quiet)
                      for topic, ty in outputs.topic_types(self.case, publish_aero).items()}
         self.pub_poses = self.pubs["beam/poses"]
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10, event_callbacks=quiet)
         # a step request's callback lasts until its steps are done: in a callback group of its own (a
         # mutually exclusive group would hold every other callback of the node back until then)
         stepping = ReentrantCallbackGroup()
