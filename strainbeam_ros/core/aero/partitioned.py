@@ -156,17 +156,19 @@ def _solve_rates(model: AeroModel, ev, lam_pred, gp: float) -> np.ndarray:
 
 def inflow_trial(model: AeroModel, base: InflowState, req: LoadRequest, params: AlphaParams):
     """lambda at step `base.step + 1` for the strip motion of one solver iterate, by the recursion of
-    integrators.generalized_alpha for first-order unknowns, and the loads there."""
+    integrators.generalized_alpha for first-order unknowns, and the loads there (one compiled call,
+    step.s3_aero.inflow_step)."""
+    from ..step import s3_aero as k3
+
     am, af, g, _ = params.coefficients
-    h = req.dt
-    gp = h * g * (1 - af) / (1 - am)
-    lam_pred = base.lam + h * (1 - g) * base.a + h * g * (af * base.lam_dot - am * base.a) / (1 - am)
-    ev = model.loads(req.motion, lam_pred, req.t, req.C_BG, req.deflections, req.wind)
-    lam_dot = _solve_rates(model, ev, lam_pred, gp)
-    lam = lam_pred + gp * lam_dot
-    a = ((1 - af) * lam_dot + af * base.lam_dot - am * base.a) / (1 - am)
-    ev = model.loads(req.motion, lam, req.t, req.C_BG, req.deflections, req.wind)
-    return InflowState(req.step, req.t, lam, lam_dot, a), ev
+    n, N = model.n_strips, model.N
+    S = k3.allocate_strips(n, N)
+    lam, lam_dot, a = np.empty((n, N)), np.empty((n, N)), np.empty((n, N))
+    k3.inflow_step(model.kernel_arrays, model.kernel_inputs(req.t, req.deflections, req.wind),
+                   np.ascontiguousarray(pack_motion(req.motion), float), base.lam.reshape(n, N),
+                   base.lam_dot.reshape(n, N), base.a.reshape(n, N), np.array([req.dt, g, af, am]), float(req.t),
+                   np.ascontiguousarray(req.C_BG, float), S, lam, lam_dot, a)
+    return InflowState(req.step, req.t, lam.reshape(-1), lam_dot.reshape(-1), a.reshape(-1)), model.evaluation_of(S)
 
 
 class InflowServer:

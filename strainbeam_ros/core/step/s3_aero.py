@@ -382,6 +382,39 @@ def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, L, 
 
 
 @njit(cache=True)
+def inflow_step(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, S, lam, lamd, a):
+    """One trial of the aero side's step at strip motion m0 (ns, 24) from the committed inflow (lam_b, lamd_b,
+    a_b) (ns, N): update lam, lamd, a (ns, N) (Eq. 14 with the generalized-alpha recursion, as
+    inflow_linearization's unperturbed trial) and S (motion and every per-strip result at the new lambda)."""
+    fr, up = _air(Ae, AI, C_BG)
+    N = Ae.N
+    Sw = np.empty((N, N))
+    rw = np.empty(N)
+    rl = np.empty(N)
+    info = np.empty(5)
+    F = np.empty(3)
+    M = np.empty(3)
+    a1 = np.empty(3)
+    a2 = np.empty(3)
+    L = np.empty(6)
+    mw = np.empty((8, 3))
+    for j in range(Ae.n_strips):
+        _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, L, lam[j], lamd[j],
+                            a[j], Sw, rw, rl, info, F, M, a1, a2, mw)
+        for r in range(3):
+            for c in range(3):
+                S.R[j, r, c] = m0[j, _MR + 3 * r + c]
+        for i in range(3):
+            S.p[j, i] = m0[j, _MP + i]
+            S.v[j, i] = m0[j, _MV + i]
+            S.acc[j, i] = m0[j, _MA + i]
+            S.om[j, i] = m0[j, _MW + i]
+            S.omd[j, i] = m0[j, _MWD + i]
+    S.lam[:] = lam
+    strip_loads(Ae, AI, S, lam, t, C_BG)
+
+
+@njit(cache=True)
 def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, fd_step, L0, J, lam, lamd, a):
     """The aero side of the partitioned coupling: update L0 (ns, 6), the loads of a trial step at strip motion
     m0 (ns, 24) from the committed inflow (lam_b, lamd_b, a_b) (ns, N), J (ns, 6, 24) their derivatives with
