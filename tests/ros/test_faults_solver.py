@@ -2,13 +2,19 @@
 Gazebo's semantics, parameters validated live, hostile inputs that cannot end a run.
 
 One node process serves several checks; every fault the tests inject is counted in FAULTS, and a
-traceback in the node's output fails the test that drove it."""
+traceback in the node's output fails the test that drove it.  Each node runs in a namespace and under a
+name of its own (a domain can be shared by a concurrent test process: /diagnostics is absolute, so the
+probe keeps only its node's statuses)."""
+import itertools
 import math
+import os
+import subprocess
+import sys
 import time
 
 import pytest
 
-from graph_helpers import domain as graph_domain, spawn
+from graph_helpers import domain as graph_domain, env as graph_env, spawn
 from ros_required import require_ros
 
 rclpy = require_ros()
@@ -25,31 +31,32 @@ from strainbeam_msgs.srv import StepN  # noqa: E402
 from strainbeam_ros.ros import solver_node  # noqa: E402
 
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-NODE = "/strainbeam_solver"
+_runs = itertools.count()
 FAULTS = {"injected": 0}  # fault inputs sent to a node (the report's count)
 
 
 class Probe:
     """A node of the test's own: subscriptions, clients, and waits on events (never on sleeps)."""
 
-    def __init__(self, domain, proc):
+    def __init__(self, domain, proc, ns, name):
         self.proc = proc
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node("probe", context=self.ctx)
+        self.node = rclpy.create_node("probe", namespace=ns, context=self.ctx)
         self.ex = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.states, self.diags = [], []
         self.node.create_subscription(BeamState, "beam/state", self.states.append, QOS)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, QOS)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: m.status[0].name == name
+                                      and self.diags.append(m), QOS)
         self.node.create_subscription(PoseArray, "beam/poses", lambda m: None, QOS)  # wait_for_subscribers
         # every client made at once, before the node is up: a request sent right after a client first sees
         # its service can be lost while the reply path is still being matched
-        self.clients = {name: self.node.create_client(srv, NODE + "/" + name) for srv, name in (
+        self.clients = {srv_name: self.node.create_client(srv, f"{ns}/{name}/{srv_name}") for srv, srv_name in (
             (StepN, "step_n"), (Trigger, "step"), (Trigger, "pause"), (Trigger, "resume"), (Trigger, "reset"),
             (GetParameters, "get_parameters"), (SetParameters, "set_parameters"))}
-        for name, c in self.clients.items():
-            assert c.wait_for_service(timeout_sec=60), name
+        for srv_name, c in self.clients.items():
+            assert c.wait_for_service(timeout_sec=60), srv_name
 
     def client(self, srv, name):
         return self.clients[name]
@@ -87,6 +94,18 @@ class Probe:
         rclpy.shutdown(context=self.ctx)
 
 
+def start(*params):
+    """A solver node in a namespace and under a name of this run's own; (process, probe)."""
+    domain, k = graph_domain(), next(_runs)
+    ns, name = f"/faults_{os.getpid()}_{k}", f"solver_{os.getpid()}_{k}"
+    args = [sys.executable, "-m", "strainbeam_ros.ros.solver_node", "--ros-args", "-r", f"__ns:={ns}",
+            "-r", f"__node:={name}"]
+    for prm in params:
+        args += ["-p", prm]
+    proc = subprocess.Popen(args, env=graph_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return proc, Probe(domain, proc, ns, name)
+
+
 def p_kv(diag):
     return {kv.key: kv.value for kv in diag.status[0].values}
 
@@ -97,11 +116,8 @@ def _no_traceback(log):
 
 @pytest.fixture
 def lockstep_node():
-    domain = graph_domain()
     # 10^5 steps of the 1 m cantilever: a step_n of 2^32 - 1 cannot reach the end before it is paused
-    proc = spawn(domain, "solver_node", "case:=cantilever_1m", "pace:=lockstep", "duration:=100.0",
-                 "wait_for_subscribers:=1")
-    probe = Probe(domain, proc)
+    proc, probe = start("case:=cantilever_1m", "pace:=lockstep", "duration:=100.0", "wait_for_subscribers:=1")
     try:
         yield probe
     finally:
@@ -215,10 +231,8 @@ def _load(frame="world", fz=1.0, sec=0, station="tip"):
 
 def test_hostile_inputs_are_rejected_counted_and_the_run_completes():
     steps = 30
-    domain = graph_domain()
-    proc = spawn(domain, "solver_node", "case:=hale_wing_flap", "aero_mode:=embedded", "pace:=lockstep",
-                 f"duration:={steps * 0.01}", "wait_for_subscribers:=1")
-    p = Probe(domain, proc)
+    proc, p = start("case:=hale_wing_flap", "aero_mode:=embedded", "pace:=lockstep", f"duration:={steps * 0.01}",
+                    "wait_for_subscribers:=1")
     try:
         loads = p.node.create_publisher(ExternalLoadArray, "loads/external", QoSProfile(
             depth=5000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST))
