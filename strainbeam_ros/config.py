@@ -39,6 +39,7 @@ from .core.model import (
     Turbulence,
     ModalSettings,
     PointLoad,
+    PointMass,
     Section,
     StaticSettings,
     Structure,
@@ -238,6 +239,13 @@ SCHEMA: Block = Block({
             "root": Block({"position": VEC3, "sweep": NUM, "dihedral": NUM, "pitch": NUM}),
             "initial_strain": VEC4,
         }, required=("name", "length", "section"))),
+        "point_masses": Items(Block({
+            "name": STR, "member": STR, "s": STATION, "mass": NONNEG, "offset": VEC3,
+            # principal values about w_x, w_y, w_z, or the full symmetric 3x3 tensor in w
+            "inertia": Leaf(anyOf=[{"type": "array", "items": {"type": "number", "minimum": 0},
+                                    "minItems": 3, "maxItems": 3},
+                                   {"type": "array", "items": VEC3.json, "minItems": 3, "maxItems": 3}]),
+        }, required=("name", "s", "mass"))),
     }, required=("sections", "members")),
     "loads": Block({
         "points": Items(Block({
@@ -721,7 +729,9 @@ class _V:
             if any(o.name == m.name for o in members):
                 raise self.err(f"structure.members.{i}.name", f"duplicate member name {m.name!r}")
             members.append(m)
-        structure = Structure(members=tuple(members), boundary=boundary, damping=damping, gravity=gravity)
+        masses = self.point_masses(st.get("point_masses"), members)
+        structure = Structure(members=tuple(members), boundary=boundary, damping=damping, gravity=gravity,
+                              point_masses=masses)
 
         # loads
         loads = self.mapping(top.get("loads"), "loads", SCHEMA["loads"])
@@ -833,6 +843,50 @@ class _V:
         )
         _check_resources(case, self.file)
         return case
+
+    def point_masses(self, raw, members: list[Member]) -> tuple:
+        out, names = [], set()
+        for i, r in enumerate(self.list_of(raw, "structure.point_masses")):
+            k = f"structure.point_masses.{i}"
+            r = self.mapping(r, k, SCHEMA["structure"]["point_masses"].sub)
+            name = self.string(r["name"], f"{k}.name")
+            if name in names:
+                raise self.err(f"{k}.name", f"duplicate point mass name {name!r}")
+            names.add(name)
+            mi = self.member_ref(r.get("member"), f"{k}.member", members)
+            out.append(PointMass(
+                name=name, member=mi, s=self.station(r.get("s"), f"{k}.s", members[mi]),
+                mass=self.number(r["mass"], f"{k}.mass", nonneg=True),
+                offset=self.vector(r.get("offset"), f"{k}.offset", 3, (0.0, 0.0, 0.0)),
+                inertia=self.inertia_tensor(r.get("inertia"), f"{k}.inertia"),
+            ))
+        return tuple(out)
+
+    def inertia_tensor(self, value, key: str) -> tuple:
+        """A rigid body's inertia about its centre: 3 principal values (about w_x, w_y, w_z) or a symmetric
+        3x3 tensor, positive semi-definite and with each principal value at most the sum of the other two
+        (the second moments tr(I)/2 - I of a real mass distribution are then >= 0)."""
+        if value is None:
+            return ((0.0, 0.0, 0.0),) * 3
+        if isinstance(value, list) and len(value) == 3 and all(isinstance(v, list) for v in value):
+            I = np.array([self.vector(v, f"{key}.{i}", 3) for i, v in enumerate(value)])
+            if not np.allclose(I, I.T, rtol=1e-9, atol=1e-12 * max(np.abs(I).max(), 1e-300)):
+                i, j = np.unravel_index(np.argmax(np.abs(I - I.T)), I.shape)
+                raise self.err(key, f"must be symmetric: entry [{i}][{j}] = {_fmt(I[i, j])} "
+                                    f"but [{j}][{i}] = {_fmt(I[j, i])}")
+            I = 0.5 * (I + I.T)
+        elif isinstance(value, list) and len(value) == 3:
+            I = np.diag([self.number(v, f"{key}.{i}") for i, v in enumerate(value)])
+        else:
+            raise self.err(key, f"expected 3 principal values or a 3x3 list of numbers (kg m^2), got {_short(value)}")
+        ev = np.linalg.eigvalsh(I)
+        tol = 1e-12 * max(abs(ev).max(), 1e-300)
+        if ev.min() < -tol:
+            raise self.err(key, f"must be positive semi-definite (smallest principal value {_fmt(ev.min())} kg m^2)")
+        if 2.0 * ev.max() > ev.sum() + tol:
+            raise self.err(key, f"is not a rigid body's inertia: the principal value {_fmt(ev.max())} exceeds the "
+                                f"sum of the other two ({_fmt(ev.sum() - ev.max())} kg m^2)")
+        return tuple(tuple(float(x) for x in row) for row in I)
 
     def gauges(self, raw, members: list[Member]) -> tuple:
         raw = self.mapping(raw, "sensors", SCHEMA["sensors"])

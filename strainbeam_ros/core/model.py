@@ -48,6 +48,36 @@ class Section:
 
 
 @dataclass(frozen=True)
+class PointMass:
+    """A payload, pod or engine: a rigid body of mass `mass` (kg) whose centre sits at `offset` (m, in the
+    local frame w at arc length s) from the reference line, with `inertia` (kg m^2, 3x3, about its centre,
+    in w).  It is carried by the nodal h of the element around s (structure.point_mass_segment)."""
+
+    name: str
+    member: int  # index into Structure.members
+    s: float  # arc length from the member root, m
+    mass: float  # kg
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # (along w_x, w_y, w_z), m
+    inertia: tuple = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # 3x3 about the centre, in w
+
+    def h_mass(self) -> np.ndarray:
+        """4x4 coefficients of the body's kinetic energy on h = (p, w_x, w_y, w_z) at its station (to be
+        kron'd with I3), the lumped counterpart of Section.h_mass: a material point at p + sum_a xi_a w_a has
+        r_dot = p_dot + sum_a xi_a w_a_dot, so T = 1/2 sum_ab H_ab h_a_dot . h_b_dot with
+        H = [[m, m c^T], [m c, m c c^T + J]], c the offset and J = tr(I)/2 1 - I the body's second moments
+        about its centre (I = tr(J) 1 - J for a rigid body)."""
+        m = float(self.mass)
+        c = np.asarray(self.offset, float)
+        I = np.asarray(self.inertia, float)
+        J = 0.5 * np.trace(I) * np.eye(3) - I
+        H = np.empty((4, 4))
+        H[0, 0] = m
+        H[0, 1:] = H[1:, 0] = m * c
+        H[1:, 1:] = m * np.outer(c, c) + J
+        return H
+
+
+@dataclass(frozen=True)
 class Member:
     name: str
     length: float
@@ -113,6 +143,7 @@ class Structure:
     boundary: str = "clamped"  # clamped: B fixed in G; free: B has six rigid-body DOF (Eq. 17)
     damping: float = 0.0  # stiffness-proportional coefficient mu, C = mu K, s
     gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)  # in G, m/s^2
+    point_masses: tuple[PointMass, ...] = ()
 
     @property
     def n_strains(self) -> int:

@@ -2,7 +2,9 @@
 
 The mass is the paper's: a constant matrix M on the nodal h vectors (Eq. 4), built
 by integrating the section's h-mass along each half element with h varying
-linearly between the element's three nodes (paper II.B).  M_FF = J_he^T M J_he
+linearly between the element's three nodes (paper II.B), plus the point masses
+(payloads, pods, engines) lumped onto the nodes with the same interpolation
+(`point_mass_segment`).  M_FF = J_he^T M J_he
 and its partners (Eq. 11) then follow from the Jacobians.  The gyroscopic and
 Coriolis terms of Eq. 9-11 (J_dot, H_hb) are not formed as matrices: the inertial
 acceleration of every h component is computed directly,
@@ -25,7 +27,7 @@ from . import kinematics as kin
 from .step.s1_kinematics import (evaluate as stations, generalized as generalized_k, h_of, h_rates as k1_h_rates,
                                  h_wrench as h_wrench_k, station_twists)
 from .lie import rotation_matrix
-from .model import Case, DistributedLoad, PointLoad, Structure
+from .model import Case, DistributedLoad, PointLoad, PointMass, Structure
 
 
 def _root_frame(member) -> np.ndarray:
@@ -45,7 +47,7 @@ class Assembly:
     node_offsets: tuple[int, ...]  # first global node index of each member
     n_nodes: int
     n_eps: int
-    M_h: sp.csr_matrix  # (12 Nn, 12 Nn) constant mass on h
+    M_h: sp.csr_matrix  # (12 Nn, 12 Nn) constant mass on h, the point masses included
     W_lin: sp.csr_matrix  # (Nn, Nn) linear-interpolation load integration (B^F, B^M)
     K: np.ndarray  # (n_eps, n_eps)
     C: np.ndarray  # (n_eps, n_eps)
@@ -69,6 +71,29 @@ class Assembly:
 
     def tip_node(self, member: int = 0) -> int:
         return self.node_offsets[member] + self.chains[member].n_nodes - 1
+
+
+def point_mass_segment(pm: PointMass, chain: kin.Chain, node_offset: int) -> tuple[int, int, float, float]:
+    """(node a, node b, N_a, N_b): the two nodes around a point mass and h's linear weights there.
+
+    The mass is distributed onto the nodes with the interpolation the paper's mass model already uses
+    (Eq. 8: h linear between neighbouring nodes, h(s) = N_a h_a + N_b h_b), so its kinetic energy
+    1/2 h_dot(s)^T (H (x) I3) h_dot(s) (PointMass.h_mass) is one more constant block
+    [[N_a^2, N_a N_b], [N_a N_b, N_b^2]] (x) H (x) I3 of M_h.  It then moves with the nodal h exactly as the
+    distributed mass does, and gravity, the inertial loads, the momenta and the modes all take it through
+    the one mass assembly (M_h, step.s0_layout's segments, step.s2_loads.mass_apply).  A station of its
+    own (as point loads have) would instead need the station's acceleration and J_dot outside h, i.e. a
+    second inertial path with its own M_FF contribution (Eq. 11).  At a node (a tip, a root, any s on the
+    node grid, the usual place of a payload) the weights are (1, 0) and the lumping is exact."""
+    half = 0.5 * chain.ds
+    x = min(max(pm.s / half, 0.0), chain.n_nodes - 1.0)
+    a = min(int(np.floor(x)), chain.n_nodes - 2)
+    nb = x - a
+    if nb < 1e-12:
+        nb = 0.0
+    elif nb > 1.0 - 1e-12:
+        nb = 1.0
+    return node_offset + a, node_offset + a + 1, 1.0 - nb, nb
 
 
 def assemble(case: Case) -> Assembly:
@@ -115,6 +140,16 @@ def assemble(case: Case) -> Assembly:
         node_member.extend([i] * ch.n_nodes)
         e0 += n4
         n0 += ch.n_nodes
+    for pm in st.point_masses:
+        na, nb, Na, Nb = point_mass_segment(pm, chains[pm.member], offsets[pm.member])
+        H12 = np.kron(pm.h_mass(), I3)
+        r, c = np.nonzero(H12)
+        for gi, wi in ((na, Na), (nb, Nb)):
+            for gj, wj in ((na, Na), (nb, Nb)):
+                if wi * wj != 0.0:
+                    M_blocks_rows.append(12 * gi + r)
+                    M_blocks_cols.append(12 * gj + c)
+                    M_blocks_vals.append(wi * wj * H12[r, c])
     counts = {i: 0 for i in extra}
     for pl in case.point_loads:
         station_of_load.append((pl.member, chains[pl.member].n_nodes + counts[pl.member]))

@@ -10,7 +10,9 @@ nodes     n = 0..Nn-1, the paper's three nodes per element (shared ends), member
           order: the member root node, then (mid, end) of every element
 stations  the nodes, then one station per point load (arbitrary arc length)
 segments  half elements between two neighbouring nodes: the mass (Eq. 8, h linear
-          between nodes) and the linear load integration (B^F, B^M of Eq. 12) act on them
+          between nodes) and the linear load integration (B^F, B^M of Eq. 12) act on them;
+          then one per point mass, on the two nodes around it (structure.point_mass_segment),
+          with zero length so that it carries mass only
 
 Shapes: frames (K, 4, 4), twists (K, 6) as (omega; v), Jacobian twists (., 6, 4) per
 unit strain (eps_x, kappa_x, kappa_y, kappa_z), h in the paper's order (p, w_x, w_y, w_z)
@@ -36,12 +38,17 @@ Layout = namedtuple("Layout", [
     "n_nodes",       # int
     "seg_a",         # (S,) int: first node of each segment
     "seg_b",         # (S,) int: second node
-    "seg_w",         # (S,) segment length (half an element)
-    "seg_H",         # (S, 4, 4) section h-mass coefficients (model.Section.h_mass)
+    "seg_w",         # (S,) segment length (half an element; 0 for a point mass)
+    "seg_H",         # (S, 2, 2, 4, 4) mass on h: block [i, j] couples the segment's node i to node j
+                     # (w lin_ij Section.h_mass on a half element, N_i N_j PointMass.h_mass for a point mass)
     "K_el",          # (E, 4, 4) element stiffness K ds (Eq. 8)
     "damping",       # float: mu of C = mu K
     "eps0",          # (E, 4) initial strains
 ])
+
+
+# h linear between a half element's two nodes (Eq. 8): int N_i N_j ds = w lin_ij
+_LIN = np.array([[1.0 / 3.0, 1.0 / 6.0], [1.0 / 6.0, 1.0 / 3.0]])
 
 
 def build(asm) -> Layout:
@@ -58,6 +65,8 @@ def build(asm) -> Layout:
         st_el.append(e0)
         st_sigma.append(0.0)
         H = mem.section.h_mass()
+        half = 0.5 * ch.ds
+        H_seg = half * np.einsum("ij,rc->ijrc", _LIN, H)
         Kel = np.asarray(mem.section.stiffness, float) * ch.ds
         for e in range(n):
             el_ds.append(ch.ds)
@@ -72,9 +81,17 @@ def build(asm) -> Layout:
             for s in range(2):
                 seg_a.append(off + 2 * e + s)
                 seg_b.append(off + 2 * e + s + 1)
-                seg_w.append(0.5 * ch.ds)
-                seg_H.append(H)
+                seg_w.append(half)
+                seg_H.append(H_seg)
         e0 += n
+    from ..structure import point_mass_segment
+    for pm in st.point_masses:
+        na, nb, Na, Nb = point_mass_segment(pm, asm.chains[pm.member], asm.node_offsets[pm.member])
+        N = np.array([Na, Nb])
+        seg_a.append(na)
+        seg_b.append(nb)
+        seg_w.append(0.0)
+        seg_H.append(np.einsum("i,j,rc->ijrc", N, N, pm.h_mass()))
     # point-load stations after the nodes, in the order of asm.point_loads
     for pl in asm.point_loads:
         ch = asm.chains[pl.member]
@@ -89,6 +106,6 @@ def build(asm) -> Layout:
         roots=np.array(roots, float).reshape(-1, 4, 4), root_node=np.array(root_node, i),
         st_el=np.array(st_el, i), st_sigma=np.array(st_sigma, float), n_nodes=int(asm.n_nodes),
         seg_a=np.array(seg_a, i), seg_b=np.array(seg_b, i), seg_w=np.array(seg_w, float),
-        seg_H=np.array(seg_H, float).reshape(-1, 4, 4), K_el=np.array(K_el, float).reshape(-1, 4, 4),
+        seg_H=np.array(seg_H, float).reshape(-1, 2, 2, 4, 4), K_el=np.array(K_el, float).reshape(-1, 4, 4),
         damping=float(st.damping), eps0=np.asarray(asm.eps0, float).reshape(-1, 4).copy(),
     )

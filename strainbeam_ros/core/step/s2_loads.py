@@ -1,8 +1,8 @@
 """Stage 2 of a step: the structural loads, as forces on h or nodal forces in B (paper Eq. 8, 12).
 
 Update (out) given (kinematics, inputs).  Inertial: the paper's constant mass on h (Eq. 8,
-h linear between an element's three nodes, `seg_H` per half element) applied to the h
-accelerations; gravity is a uniform acceleration -g of every material point.  Elastic:
+h linear between an element's three nodes, `seg_H` per half element, and the point masses lumped
+with the same interpolation) applied to the h accelerations; gravity is a uniform acceleration -g of every material point.  Elastic:
 K (eps - eps0) + C eps_dot with the element-wise K ds (Eq. 8).  External: point loads at
 their stations, distributed loads integrated like h (B^F, B^M of Eq. 12), loads commanded at
 run time shared between the two nodes around them; all dead loads are given in G, follower
@@ -40,23 +40,24 @@ def time_factor(kind, frequency, phase, start, duration, t):
 
 @njit(cache=True)
 def mass_apply(seg_a, seg_b, seg_w, seg_H, a, out):
-    """Update out (Nn,4,3) = M_h a for h accelerations a (Nn,4,3): per half element,
-    w [[1/3, 1/6], [1/6, 1/3]] (x) H (x) I3 (h linear between the nodes)."""
+    """Update out (Nn,4,3) = M_h a for h accelerations a (Nn,4,3): per segment, the blocks
+    seg_H[s, i, j] (x) I3 between its nodes (a half element: w [[1/3, 1/6], [1/6, 1/3]] (x) H, h linear
+    between the nodes; a point mass: N N^T (x) H at its station's weights).  seg_w is the load
+    integration's length only (0 on a point mass)."""
     out[:] = 0.0
     for s in range(seg_a.shape[0]):
-        na = seg_a[s]
-        nb = seg_b[s]
-        w = seg_w[s]
-        for r in range(4):
-            for c in range(4):
-                h = seg_H[s, r, c] * w
-                if h == 0.0:
-                    continue
-                for i in range(3):
-                    aa = a[na, c, i]
-                    ab = a[nb, c, i]
-                    out[na, r, i] += h * (_THIRD * aa + _SIXTH * ab)
-                    out[nb, r, i] += h * (_SIXTH * aa + _THIRD * ab)
+        nodes = (seg_a[s], seg_b[s])
+        for p in range(2):
+            ni = nodes[p]
+            for q in range(2):
+                nj = nodes[q]
+                for r in range(4):
+                    for c in range(4):
+                        h = seg_H[s, p, q, r, c]
+                        if h == 0.0:
+                            continue
+                        for i in range(3):
+                            out[ni, r, i] += h * a[nj, c, i]
 
 
 @njit(cache=True)
