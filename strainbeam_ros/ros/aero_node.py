@@ -13,6 +13,7 @@ Parameters (PARAMETERS, with their defaults): the same `case` and `overrides` as
 from __future__ import annotations
 
 import gc
+import time
 from dataclasses import replace
 
 import rclpy
@@ -38,8 +39,12 @@ PARAMETERS = {
 
 # the protocol is lock-step: nothing may be dropped, and a reply is matched by sequence
 COUPLING_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
-STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# aero/state as the solver's outputs: reliable, volatile (a subscriber that comes late gets the states from
+# then on, no stale history); the first state of a run waits until every subscriber the graph shows has
+# matched this publisher (discovery is pairwise: the solver may hear a recorder before this node does)
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                       durability=DurabilityPolicy.VOLATILE)
+STATE_MATCH_TIMEOUT_S = 5.0  # wall time the first state waits for that
 
 
 class AeroNode(Node):
@@ -60,14 +65,15 @@ class AeroNode(Node):
         # entity in it (ros/solver_node.py measured the cost)
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self.pub_loads = self.create_publisher(StripLoads, "aero/loads", COUPLING_QOS, event_callbacks=quiet)
-        # transient-local: the solver sees a recorder's subscription before this node has matched it
-        # (discovery is pairwise), so the last 100 states (1 s at 10 ms steps) are kept for transient-local
-        # subscribers that match late (the recorder adopts the offered durability)
         self.pub_state = self.create_publisher(AeroState, "aero/state", STATE_QOS, event_callbacks=quiet)
         # raw subscription, parsed from the bytes (ros/messages.py): no message objects on the coupling
         self.create_subscription(StripMotion, "aero/motion", self._on_raw_motion, COUPLING_QOS, raw=True,
                                  event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-        self.wind = None  # (start time ns, wind in G): this node owns the aerodynamics, so it applies it
+        # wind/command (in G), by stamp, under the solver's rules (messages.wind_from_msg, Held): this node
+        # owns the aerodynamics in node mode, so it applies the wind itself
+        self.wind = messages.Held()
+        self.world = p["frame_prefix"] + frames.WORLD_FRAME
+        self._now_ns = 0  # sim time of the last committed step
         if self.case.aero.wind_input:
             from geometry_msgs.msg import Vector3Stamped
 
@@ -77,7 +83,8 @@ class AeroNode(Node):
 
     def _on_wind(self, msg):
         try:
-            self.wind = messages.wind_from_msg(msg)
+            start, wind = messages.wind_from_msg(msg, self.world, self.members)
+            self.wind.put(start, wind, self._now_ns)
         except messages.CommandError as e:
             self.get_logger().warn(f"rejected wind: {e}", throttle_duration_sec=1.0)
 
@@ -86,8 +93,9 @@ class AeroNode(Node):
         self._on_motion(sequence, req)
 
     def _on_motion(self, sequence: int, req):
-        if self.wind is not None and req.motion is not None and self.wind[0] <= int(round(req.t * 1e9)):
-            req = replace(req, wind=self.wind[1])
+        wind = self.wind.at(int(round(req.t * 1e9))) if req.motion is not None else None
+        if wind is not None:
+            req = replace(req, wind=wind)
         try:
             loads = self.server(req)
         except pt.CouplingError as e:
@@ -99,15 +107,27 @@ class AeroNode(Node):
             self.pub_loads.publish(messages.strip_loads(req.t, sequence, req.step, loads, "", self.body))
             self.answered += 1
         if req.kind == pt.COMMIT:
+            self._now_ns = int(round(req.t * 1e9))
             # the committed state's evaluation (at the accepted motion, or the last trial answered)
             self._publish_state(self.server.committed, self.server.last_evaluation)
 
     def _publish_state(self, st, aev):
         if st is None or aev is None or st.step == self._published_step:
             return
+        if st.step == 0:
+            self._await_state_subscribers()
         self._published_step = st.step
         for data in outputs.aero_states_cdr(self.case, self.model, st.t, st.lam, aev):
             self.pub_state.publish(data)
+
+
+    def _await_state_subscribers(self):
+        """Until every aero/state subscriber on the graph has matched the publisher (at most
+        STATE_MATCH_TIMEOUT_S): the matching is DDS's, in its own threads, so nothing needs spinning."""
+        topic = self.pub_state.topic_name
+        deadline = time.monotonic() + STATE_MATCH_TIMEOUT_S
+        while self.pub_state.get_subscription_count() < self.count_subscribers(topic) and time.monotonic() < deadline:
+            time.sleep(0.002)
 
 
 def main(args=None):

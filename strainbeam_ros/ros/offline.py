@@ -30,10 +30,10 @@ from ..io.bag.writer import qos_profile, qos_yaml
 from . import messages, outputs
 
 # what the nodes' publishers offer, as DDS discovery reports it (history/depth are not announced):
-# the aero node's aero/state is transient-local (aero_node.STATE_QOS), the solver's topics are
-# reliable, volatile (the writer's default).  tests/io/test_offline_vs_recorded.py checks both
+# the aero node's aero/state (aero_node.STATE_QOS) and the solver's topics are reliable, volatile (the
+# writer's default), tf_static transient local.  tests/io/test_offline_vs_recorded.py checks them
 # against the nodes' own profiles and a recorded launch.
-OFFERED_QOS = {"aero/state": qos_yaml([qos_profile(durability="transient_local")])}
+OFFERED_QOS = {"aero/state": qos_yaml([qos_profile(durability="volatile")])}
 LATCHED_QOS = qos_yaml([qos_profile(durability="transient_local")])  # the solver's outputs.LATCHED topics
 DIAGNOSTICS_TOPIC = "/diagnostics"
 DIAGNOSTICS_EVERY = 10  # steps, as the solver node's publish()

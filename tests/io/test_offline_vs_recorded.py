@@ -140,7 +140,8 @@ def test_offered_qos_is_the_same_on_every_topic(bags):
 
     rec, off = qos(bags["recorded"]), qos(bags["offline"])
     assert rec == off
-    assert rec["/aero/state"][0]["durability"] == "transient_local"
+    assert rec["/aero/state"][0]["durability"] == "volatile"  # no stale history for late subscribers
+    assert rec["/tf_static"][0]["durability"] == "transient_local"  # the latched static frames
 
 
 def test_diagnostics_at_the_same_times_with_the_same_status_and_solver_figures(bags):

@@ -11,7 +11,7 @@ from ros_required import require_ros  # noqa: E402
 
 rclpy = require_ros()
 from geometry_msgs.msg import PoseArray  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from strainbeam_msgs.msg import AeroState  # noqa: E402
 
 from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
@@ -32,10 +32,9 @@ def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
         node.create_subscription(PoseArray, "beam/poses", lambda m: tips.__setitem__(
             m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
             (m.poses[-1].position.x, m.poses[-1].position.y, m.poses[-1].position.z)), qos)
-        # the aero node keeps its recent states for late-matching transient-local subscribers
-        late_ok = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        node.create_subscription(AeroState, "aero/state", aero_states.append, late_ok)
+        # aero/state is volatile: the aero node's first state waits until this subscription (on the graph
+        # before the solver starts) has matched its publisher
+        node.create_subscription(AeroState, "aero/state", aero_states.append, qos)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         if aero:
@@ -48,7 +47,7 @@ def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
             ex.spin_once(timeout_sec=0.05)
         for _ in range(60):
             ex.spin_once(timeout_sec=0.02)
-        # the aero node's states reach the probe once they have discovered each other (transient-local)
+        # the last states may still be in flight when the solver exits
         t_end = time.monotonic() + 30.0
         while aero and len(aero_states) < len(tips) - 2 and time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.05)

@@ -73,7 +73,7 @@ def test_recorded_launch_equals_offline_bag(tmp_path):
         fut = client.call_async(StepN.Request(steps=STEPS))
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        ex.spin_until_future_complete(fut, timeout_sec=30)
+        ex.spin_until_future_complete(fut, timeout_sec=240)  # answered after the steps (start-up included)
         assert fut.result() is not None and fut.result().success
         out, _ = proc.communicate(timeout=240)
         assert proc.returncode == 0, out
