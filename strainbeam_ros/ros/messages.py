@@ -525,6 +525,18 @@ def applied_loads_from_msg(msg, stations: dict, limits: InputLimits | None = Non
     return out
 
 
+def applied_loads_from_wrench(msg, station: str, stations: dict, limits: InputLimits | None = None,
+                              frame_prefix: str = "", members=()) -> list:
+    """geometry_msgs/WrenchStamped of loads/wrench/<station> -> [core.structure.AppliedLoad]: a dead force
+    and torque at the station, in the frame of its header (`<frame_prefix>world` or empty: REP-103 world
+    axes), under the rules and limits of loads/external (it is read as a one-load ExternalLoadArray)."""
+    from strainbeam_msgs.msg import ExternalLoad, ExternalLoadArray
+
+    load = ExternalLoad(station=station, force=msg.wrench.force, moment=msg.wrench.torque, follower=False)
+    return applied_loads_from_msg(ExternalLoadArray(header=msg.header, loads=[load]), stations, limits,
+                                  frame_prefix, members)
+
+
 def wind_from_msg(msg, world: str | None = None, members=(), limits: InputLimits | None = None
                   ) -> tuple[int, np.ndarray]:
     """geometry_msgs/Vector3Stamped (world frame, REP-103 axes, m/s) -> (start time ns, wind in G).

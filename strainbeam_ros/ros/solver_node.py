@@ -14,6 +14,7 @@ Topics (relative names, so namespaces and remapping work; REP-103 frames, see ro
                                                               rejected, dropped
   control_surfaces/command sensor_msgs/JointState    (subscribed) deflections, rad (velocity optional)
   loads/external, wind/command                       (subscribed) loads, wind (held from their stamp on)
+  loads/wrench/<station>   geometry_msgs/WrenchStamped (subscribed) one station's dead force and torque
 Services: ~/pause, ~/resume, ~/reset, ~/step (std_srvs/Trigger: one step),
 ~/step_n (strainbeam_msgs/StepN), ~/set_rate (strainbeam_msgs/SetRate).  As Gazebo's: a step request
 is taken while paused or in service lock-step, answered once its steps are done (or a pause, reset,
@@ -45,7 +46,7 @@ from rclpy.task import Future
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from geometry_msgs.msg import Vector3Stamped
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from diagnostic_msgs.msg import DiagnosticArray
 from std_srvs.srv import Trigger
@@ -255,6 +256,14 @@ class SolverNode(Node):
         if self.case.aero is not None and self.case.aero.wind_input:
             self._subscribe("wind", Vector3Stamped, "wind/command", self._on_wind)
         self.stations = _stations(self.case)
+        # loads/wrench/<station>: geometry_msgs/WrenchStamped, the ros_gz / ros2_control way, one topic per
+        # member end and point-load station (the single-member aliases 'tip' and 'root' have none: one
+        # subscription per place keeps the loop's waits small); each holds its station's wrench
+        self.wrenches = {}
+        for name in _wrench_stations(self.case):
+            self.wrenches[name] = messages.Held()
+            self._subscribe(f"wrench_{name}", WrenchStamped, f"loads/wrench/{name}",
+                            lambda msg, name=name: self._on_wrench(name, msg))
         self.create_service(Trigger, "~/pause", self._srv(self._pause, "paused"))
         self.create_service(Trigger, "~/resume", self._srv(lambda: setattr(self, "paused", False), "resumed"))
         self.create_service(Trigger, "~/reset", self._srv(self._reset_now, "reset to the initial state"))
@@ -470,6 +479,11 @@ class SolverNode(Node):
                                                 self.lifting)
         self.applied.put(messages.stamp_ns(msg.header.stamp), loads, self._now_ns())
 
+    def _on_wrench(self, name: str, msg):
+        loads = messages.applied_loads_from_wrench(msg, name, self.stations, self.limits, self.params["frame_prefix"],
+                                                   self.lifting)
+        self.wrenches[name].put(messages.stamp_ns(msg.header.stamp), loads, self._now_ns())
+
     def _on_wind(self, msg):
         start, wind = messages.wind_from_msg(msg, self.world, self.lifting, self.limits)
         self.wind.put(start, wind, self._now_ns())
@@ -536,7 +550,9 @@ class SolverNode(Node):
         ns = int(round(t_next * 1e9))
         if self.deflections:
             out["deflections"] = dict(self.deflections)
-        loads = self.applied.at(ns)
+        loads = list(self.applied.at(ns) or ())
+        for held in self.wrenches.values():
+            loads.extend(held.at(ns) or ())
         if loads:
             out["applied_loads"] = loads
         wind = self.wind.at(ns)
@@ -627,6 +643,12 @@ def _stations(case) -> dict:
     for pl in case.point_loads:
         out[pl.name] = (pl.member, pl.s)
     return out
+
+
+def _wrench_stations(case) -> list:
+    """The stations with a loads/wrench/<station> topic: each member's tip and root, the point loads."""
+    return [f"{m.name}/{end}" for m in case.structure.members for end in ("tip", "root")] + \
+        [pl.name for pl in case.point_loads]
 
 
 def run(node: SolverNode):

@@ -183,3 +183,26 @@ def test_parameter_rules_take_valid_values_and_check_start_up_values():
     assert solver_node.check_parameters(solver_node.PARAMETERS) == solver_node.PARAMETERS
     with pytest.raises(ConfigError, match="parameter publish_every: must be an integer >= 1, got 0"):
         solver_node.check_parameters(dict(solver_node.PARAMETERS, publish_every=0))
+
+
+def test_a_wrench_is_a_dead_load_at_its_station_under_the_loads_rules():
+    """loads/wrench/<station>: WrenchStamped in the world frame (REP-103 axes) -> the same AppliedLoad an
+    ExternalLoadArray with that station gives; another frame, a limit, a bad stamp: rejected."""
+    from geometry_msgs.msg import WrenchStamped
+
+    w = WrenchStamped()
+    w.header.frame_id = "world"
+    w.wrench.force.x, w.wrench.force.z = 1.0, -3.0  # forward, down (REP-103)
+    w.wrench.torque.y = 2.0
+    (ld,) = messages.applied_loads_from_wrench(w, "tip", STATIONS)
+    (ref,) = messages.applied_loads_from_msg(ExternalLoadArray(header=w.header, loads=[ExternalLoad(
+        station="tip", force=w.wrench.force, moment=w.wrench.torque)]), STATIONS)
+    assert ld == ref and not ld.follower
+    assert np.allclose(ld.force, messages.frames.vector_from_ros([1.0, 0.0, -3.0]))
+    w.header.frame_id = "body"
+    with pytest.raises(messages.CommandError, match="frame"):
+        messages.applied_loads_from_wrench(w, "tip", STATIONS)
+    w.header.frame_id = ""
+    w.wrench.force.x = 1e30
+    with pytest.raises(messages.CommandError, match="max_load_force"):
+        messages.applied_loads_from_wrench(w, "tip", STATIONS, LIMITS)

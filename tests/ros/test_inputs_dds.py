@@ -89,3 +89,65 @@ def test_external_load_at_the_tip_station_and_a_rejected_one():
     assert len(z) == STEPS
     assert np.abs(z[-1]) > 1e-4  # the load moved the tip
     assert np.allclose(z, ref, rtol=0, atol=1e-12)
+
+
+def test_a_wrench_and_a_load_array_add_up_at_the_tip():
+    """loads/wrench/<member>/tip (geometry_msgs/WrenchStamped, world frame) acts beside loads/external: 15 N
+    through each move the tip exactly as the core's 30 N AppliedLoad does."""
+    from geometry_msgs.msg import WrenchStamped
+
+    member = load_case(resolve_case_path("cantilever_1m")).structure.members[0].name
+    domain = graph_domain()
+    proc = spawn(domain, "solver_node", "case:=cantilever_1m", OVERRIDES, "pace:=lockstep",
+                 f"duration:={STEPS * 1e-3}", "wait_for_subscribers:=1")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        node = rclpy.create_node("probe", context=ctx)
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+        tips, diags = {}, []
+        node.create_subscription(PoseArray, "beam/poses", lambda m: tips.__setitem__(
+            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.poses[-1].position.z), qos)
+        node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, qos)
+        arr = node.create_publisher(ExternalLoadArray, "loads/external", qos)
+        wrench = node.create_publisher(WrenchStamped, f"loads/wrench/{member}/tip", qos)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        client = node.create_client(StepN, "/strainbeam_solver/step_n")
+        assert client.wait_for_service(timeout_sec=60)
+        while arr.get_subscription_count() == 0 or wrench.get_subscription_count() == 0:
+            ex.spin_once(timeout_sec=0.05)
+        half = ExternalLoadArray(loads=[ExternalLoad(station="tip", force=Vector3(z=15.0))])
+        w = WrenchStamped()
+        w.wrench.force.z = 15.0  # REP-103 z is up, as the array's world-frame force
+        arr.publish(half)
+        wrench.publish(w)
+        # a rejected message after each good one, on the same topic (in order): its diagnostic says the
+        # good one before it has been taken
+        bad_w = WrenchStamped()
+        bad_w.header.frame_id = "body"
+        wrench.publish(bad_w)
+        arr.publish(ExternalLoadArray(loads=[ExternalLoad(station="wingtip", force=Vector3(z=1.0))]))
+
+        def rejected(topic):
+            return any(d.status[0].level == b"\x01" and f"rejected {topic}" in d.status[0].message for d in diags)
+
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and not (rejected("loads/external") and rejected(f"loads/wrench/{member}/tip")):
+            ex.spin_once(timeout_sec=0.05)
+        assert rejected("loads/external") and rejected(f"loads/wrench/{member}/tip"), [d.status[0].message for d in diags]
+        fut = client.call_async(StepN.Request(steps=STEPS))
+        ex.spin_until_future_complete(fut, timeout_sec=120)
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and proc.poll() is None:
+            ex.spin_once(timeout_sec=0.05)
+        for _ in range(40):
+            ex.spin_once(timeout_sec=0.02)
+        assert proc.wait(timeout=30) == 0, proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+        rclpy.shutdown(context=ctx)
+    z = np.array([tips[k] for k in sorted(tips)][1:])
+    assert len(z) == STEPS
+    assert np.allclose(z, _core_tip_z(30.0), rtol=0, atol=1e-12)
