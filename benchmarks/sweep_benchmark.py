@@ -114,6 +114,18 @@ def main(argv=None):
                       f"load {r['load_before']} -> {r['load_after']}", flush=True)
         local_rows = runs[2][-1]["rows"]
 
+        # the cost of a task itself: many tiny points (modes of a 4-element cantilever, ~10 ms each)
+        tiny = Path(tempfile.mkdtemp(dir=tmp)) / "tiny.yaml"
+        tiny.write_text("case: cantilever_1m\nrun: {kind: modes, count: 2}\nparameters:\n"
+                        "  - {key: structure.sections.isotropic.stiffness.flat_bending, range: {start: 40.0, stop: 60.0, "
+                        "num: 40}}\n  - {key: structure.members.0.elements, values: [4]}\n")
+        tspec = load_spec(tiny)
+        res["dispatch"] = {}
+        for n, c in ((1, c1), (2, c2)):
+            rep = runner.run_sweep(tspec, Path(tempfile.mkdtemp(dir=tmp)), c)
+            res["dispatch"][n] = {"points": len(tspec.points), "wall_s": rep.wall_time_s,
+                                  "overhead_per_task_s": runner.overhead_per_task(rep, n)}
+
         # re-run after an interruption (2 of the 6 points done)
         out = Path(tempfile.mkdtemp(dir=tmp))
         n_seen = []
@@ -202,6 +214,9 @@ def main(argv=None):
         + "; ".join(f"{n}w " + ", ".join(f"{x:.2f}" for x in sp["cpu_share"][n]) for n in (1, 2)),
         "  load average (1, 5, 15 min) before -> after each run: "
         + "; ".join(f"{n}w {b}->{a}" for n in (1, 2) for b, a in sp["loads"][n]),
+        "dispatch overhead per task (40 points of ~10 ms, results.parquet rewritten after each): "
+        + ", ".join(f"{n} worker{'s' if n > 1 else ''} {d['overhead_per_task_s'] * 1e3:.0f} ms "
+                    f"({d['wall_s']:.2f} s wall)" for n, d in res["dispatch"].items()),
         f"external scheduler (dask scheduler + 2 dask worker): identical figures to the local run: "
         f"{res['external']['identical']} (wall {res['external']['wall_s']:.1f} s)",
         f"worker SIGKILLed while holding a point: {res['killed']['ok']} ok, {res['killed']['failed']} failed, "
