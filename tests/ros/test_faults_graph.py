@@ -50,7 +50,7 @@ class Proc:
             self.lines.append(None)  # end of output
             self.cond.notify_all()
 
-    def wait_line(self, pattern, timeout=120.0) -> str:
+    def wait_line(self, pattern, timeout=600.0) -> str:
         rx = re.compile(pattern)
         with self.cond:
             assert self.cond.wait_for(lambda: any(l is not None and rx.search(l) for l in self.lines) or
@@ -94,7 +94,7 @@ def _alive(pid):
     return True
 
 
-def _wait_stepping(dom, timeout=120.0):
+def _wait_stepping(dom, launched=None, timeout=600.0):  # a fresh checkout compiles the step kernels first
     """Until the run's /clock has passed its initial time: the solver is stepping and recorded."""
     from rosgraph_msgs.msg import Clock
 
@@ -108,7 +108,7 @@ def _wait_stepping(dom, timeout=120.0):
         ex.add_node(node)
         t_end = time.monotonic() + timeout
         while not (seen and max(seen) > 0):
-            assert time.monotonic() < t_end, "the run never stepped"
+            assert time.monotonic() < t_end, "the run never stepped:\n" + (launched.text if launched else "")
             ex.spin_once(timeout_sec=0.05)
     finally:
         rclpy.shutdown(context=ctx)
@@ -133,7 +133,7 @@ def test_a_signal_to_launch_stops_every_node_without_a_traceback(tmp_path, sig, 
         pids = _pids(p.wait_line(r"^launched: "))
         assert set(pids) == {"recorder", "aero_node", "solver_node"}
         if when == "running":
-            _wait_stepping(dom)
+            _wait_stepping(dom, p)
         p.p.send_signal(sig)
         code = p.finish()
     finally:
@@ -202,7 +202,7 @@ def test_a_peer_killed_mid_run_is_one_line_and_the_rest_stops_cleanly(tmp_path, 
     p = _launch(dom, "hale_wing_aero", "--pace", "realtime", "--duration", "60", "--record", str(out))
     try:
         pids = _pids(p.wait_line(r"^launched: "))
-        _wait_stepping(dom)
+        _wait_stepping(dom, p)
         mcap = out / "bag_0.mcap"
         t_end = time.monotonic() + 60
         while time.monotonic() < t_end and not (mcap.is_file() and mcap.stat().st_size > 0):
