@@ -46,18 +46,21 @@ def mass_apply(seg_a, seg_b, seg_w, seg_H, a, out):
     integration's length only (0 on a point mass)."""
     out[:] = 0.0
     for s in range(seg_a.shape[0]):
-        nodes = (seg_a[s], seg_b[s])
-        for p in range(2):
-            ni = nodes[p]
-            for q in range(2):
-                nj = nodes[q]
-                for r in range(4):
-                    for c in range(4):
-                        h = seg_H[s, p, q, r, c]
-                        if h == 0.0:
-                            continue
-                        for i in range(3):
-                            out[ni, r, i] += h * a[nj, c, i]
+        na = seg_a[s]
+        nb = seg_b[s]
+        for r in range(4):
+            for c in range(4):
+                haa = seg_H[s, 0, 0, r, c]
+                hab = seg_H[s, 0, 1, r, c]
+                hba = seg_H[s, 1, 0, r, c]
+                hbb = seg_H[s, 1, 1, r, c]
+                if haa == 0.0 and hab == 0.0 and hba == 0.0 and hbb == 0.0:
+                    continue
+                for i in range(3):
+                    aa = a[na, c, i]
+                    ab = a[nb, c, i]
+                    out[na, r, i] += haa * aa + hab * ab
+                    out[nb, r, i] += hba * aa + hbb * ab
 
 
 @njit(cache=True)
