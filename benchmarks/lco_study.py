@@ -47,6 +47,7 @@ CASES = {
     "el32": ("32 elements = 32 strips", ["structure.members.0.elements=32"]),
     "el64": ("64 elements = 64 strips", ["structure.members.0.elements=64"]),
     "n4": ("4 inflow states", ["aero.inflow_states=4"]),
+    "n8": ("8 inflow states", ["aero.inflow_states=8"]),
     "n10": ("10 inflow states", ["aero.inflow_states=10"]),
     "tiploss": ("Prandtl tip loss on", ["aero.tip_loss=true"]),
     "u24.5": ("U = 24.5 m/s (distance to the flutter boundary)", ["aero.speed=24.5"]),
