@@ -13,7 +13,8 @@ normalize by "the maximum value from the FEM solution", 6.27 m/s).
     .venv/bin/python benchmarks/lco_study.py --set aero.speed=26 --name u26   # one ad-hoc case
 
 Results are printed and written to benchmarks/results/lco_study.txt (--out to change; --append adds
-rows to an existing file instead of rewriting it).
+rows to an existing file instead of rewriting it).  Exit codes: 2 an unknown case or a bad --set
+(one line naming it), 3 a case's solver stopped.
 """
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests"), str(ROOT / "tests" / "core" / "aero")]
 
-from strainbeam_ros.config import load_case  # noqa: E402
+from strainbeam_ros.config import ConfigError, load_case  # noqa: E402
 from strainbeam_ros.core import solvers  # noqa: E402
 from test_lco import lco  # noqa: E402  (the paper-validation measure, one definition)
 
@@ -73,7 +74,8 @@ def run_case(name: str, overrides: list[str], duration: float) -> dict:
     r = solvers.simulate(case, system, duration=duration, record_nodes=False)
     wall = time.perf_counter() - w0
     if r.error is not None:
-        raise SystemExit(f"lco_study: case {name}: the solver stopped: {r.error}")
+        print(f"lco_study: case {name}: the solver stopped: {r.error}", file=sys.stderr)
+        raise SystemExit(3)
     t, d, v = np.array(r.t), np.array(r.tip_displacement), np.array(r.tip_velocity)
     amp, f, _ = lco(t, d)
     late = t >= 85.0
@@ -123,7 +125,11 @@ def main(argv=None) -> int:
     print(HEADER, flush=True)
     rows = []
     for name, what, ov in todo:
-        row = run_case(name, ov, a.duration)
+        try:
+            row = run_case(name, ov, a.duration)
+        except ConfigError as e:
+            print(f"lco_study: case {name}: {e}", file=sys.stderr)
+            return 2
         line = fmt(row) + f"  # {what}"
         print(line, flush=True)
         rows.append(line)
