@@ -36,6 +36,8 @@ import time
 from collections import deque
 from typing import Callable, NamedTuple
 
+import numpy as np
+
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -416,6 +418,9 @@ class SolverNode(Node):
                                   with_mass=False)
         self.out.update_gauges(self.state.t, ev)
         self._initial_ev = ev
+        # momentum, energies and the work of the loads (solvers.WorkRecord), for /diagnostics
+        self.work = solvers.WorkRecord(self.system, self.state, ev)
+        self._last_ev = ev
         if self.started:  # at start-up, run() publishes once the subscribers it waits for are there
             self.publish_initial()
             self.rate_changed = True  # realtime: pace from the new start
@@ -538,6 +543,8 @@ class SolverNode(Node):
         w1 = time.perf_counter()
         self.wall_step_s += w1 - w0
         self.iterations, self.residual = info.iterations, info.residual
+        self.work.advance(self.state, info.evaluation, self.dt, inputs)
+        self._last_ev = info.evaluation
         self.out.update_gauges(self.state.t, info.evaluation)
         if self.state.index % self.params["publish_every"] == 0:
             self.publish(self.state, info.evaluation)
@@ -605,8 +612,21 @@ class SolverNode(Node):
             "aero_wait_s": "0" if self.link is None else f"{self.link.wait_s:.4f}",
             "aero_startup_exchanges": 0 if self.link is None else self.link.startup_exchanges,
             "wall_step_s": f"{self.wall_step_s:.4f}", "wall_publish_s": f"{self.wall_publish_s:.4f}",
-            **self._coupling_figures(), **(self.pacer.summary() if self.pacer is not None else {})},
+            **self._invariants(), **self._coupling_figures(),
+            **(self.pacer.summary() if self.pacer is not None else {})},
             level, message))
+
+    def _invariants(self) -> dict:
+        """Linear and angular momentum (about the world origin, paper axes G as simulate --json reports
+        them), the energies, the works and their balance, of the last state (docs/numerics.md)."""
+        inv = self.work.invariants(self.state, self._last_ev)
+        out = {}
+        for k, v in inv.items():
+            if np.ndim(v):
+                out.update({f"{k}_{c}": f"{float(x):.9e}" for c, x in zip("xyz", v)})
+            else:
+                out[k] = f"{float(v):.9e}"
+        return out
 
     def _command_counts(self) -> dict:
         """Per command topic: messages taken by a callback, rejected of them, and missing from their

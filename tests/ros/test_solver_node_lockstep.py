@@ -98,3 +98,24 @@ def test_two_lockstep_runs_give_identical_messages():
             assert ga[stamp] == gb[stamp], (key, stamp)
         for stamp in set(ga) & set(gb):
             assert ga[stamp] == gb[stamp], (key, stamp)
+
+
+def test_diagnostics_report_the_cores_momentum_and_energies():
+    """The last /diagnostics of a lock-step run carries the invariants of its state, as the core's
+    simulate records them for the same steps (energies, momenta, the work of the loads and the balance)."""
+    steps = 10
+    got = _run_lockstep(steps)
+    last = [d for d in got["diag"] if any(kv.key == "step" and kv.value == str(steps) for kv in d.status[0].values)]
+    assert last, "no /diagnostics of the last step"
+    kv = {k.key: k.value for k in last[-1].status[0].values}
+    case = load_case(resolve_case_path("hale_wing_aero"))
+    system, _, _ = solvers.build_system(case)
+    r = solvers.simulate(case, system, duration=steps * 0.01, record_nodes=False)
+    for key, ref in (("kinetic_energy", r.kinetic_energy[-1]), ("strain_energy", r.strain_energy[-1]),
+                     ("gravity_potential", r.gravity_potential[-1]), ("external_work", r.external_work[-1]),
+                     ("energy_balance", r.energy_balance[-1])):
+        assert float(kv[key]) == pytest.approx(ref, rel=1e-7, abs=1e-9), key
+    for c, i in zip("xyz", range(3)):
+        assert float(kv[f"angular_momentum_{c}"]) == pytest.approx(r.angular_momentum[-1][i], rel=1e-7, abs=1e-9)
+        assert float(kv[f"momentum_{c}"]) == pytest.approx(r.momentum[-1][i], rel=1e-7, abs=1e-9)
+    assert float(kv["strain_energy"]) > 0  # the static aeroelastic wing stores strain energy
