@@ -73,6 +73,16 @@ def _positive_float(text: str) -> float:
     return x
 
 
+def _nonnegative_float(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (x >= 0 and np.isfinite(x)):
+        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
+    return x
+
+
 def _path(text: str) -> str:
     if not text.strip():  # '' would be the working directory
         raise argparse.ArgumentTypeError("expected a path, got an empty one")
@@ -171,6 +181,21 @@ def _add_launch(sub):
                          "runs on one ROS domain never mix")
     sp.add_argument("--network", action="store_true",
                     help="DDS on the normal network interfaces (default: loopback only, config/dds/loopback.xml)")
+    sp.add_argument("--foxglove", nargs="?", type=_port, const=8765, default=None, metavar="PORT",
+                    help="serve every topic of the run to Foxglove on ws://127.0.0.1:PORT (default 8765)")
+    sp.add_argument("--progress", type=_nonnegative_float, default=None, metavar="S",
+                    help="a progress line every S s of wall time (default: live on a terminal, every 10 s "
+                         "otherwise; 0: none)")
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number (an integer 0-65535), got {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port number (an integer 0-65535), got {port}")
+    return port
 
 
 def _namespace(text: str) -> str:
@@ -640,7 +665,8 @@ def cmd_launch(args) -> int:
     path, case = _load(args)  # validate the case (one clear line) before starting any process
     return launch(str(path), pace=args.pace, duration=args.duration or 0.0, overrides=args.overrides,
                   rate=args.rate, aero=args.aero, controller=args.controller, record=args.record, viz=args.viz,
-                  namespace=args.namespace, network=args.network)
+                  namespace=args.namespace, network=args.network, foxglove=args.foxglove,
+                  progress_every=args.progress)
 
 
 def cmd_schema(args) -> int:

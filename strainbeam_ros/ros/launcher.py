@@ -23,6 +23,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 from . import dds
 
@@ -110,6 +111,39 @@ class Probe:
         out += ["topics:"] + [f"  {t}  [{', '.join(ty)}]" for t, ty in sorted(topics)]
         return out
 
+    def follow_progress(self) -> None:
+        """Keep the solver's latest /diagnostics values (its sim time, real-time factor, step)."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.progress: dict = {}
+
+        def on_diag(msg):
+            for st in msg.status:
+                if st.name == SOLVER_NAME or st.name.endswith("/" + SOLVER_NAME):
+                    self.progress = {kv.key: kv.value for kv in st.values}
+
+        topic = "/diagnostics" if self.namespace == "/" else self.namespace.rstrip("/") + "/diagnostics"
+        self.node.create_subscription(DiagnosticArray, topic, on_diag, 10)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+
+    def spin(self, timeout: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def progress_line(self, duration: float, record: str | None) -> str | None:
+        """'t = 12.30 of 100 s  RTF 3.12  step 1230  bag 4.1 MB' from the latest diagnostics (None before one)."""
+        p = self.progress
+        if not p:
+            return None
+        total = f" of {duration:g}" if duration > 0 else ""
+        line = (f"t = {float(p.get('sim_time_s', 0.0)):.2f}{total} s  RTF {float(p.get('real_time_factor', 0.0)):.2f}  "
+                f"step {p.get('step', '?')}")
+        if record:
+            size = sum(f.stat().st_size for f in Path(record).glob("*.mcap") if f.is_file())
+            line += f"  bag {size / 1e6:.1f} MB"
+        return line
+
     def close(self) -> None:
         try:
             self.node.destroy_node()
@@ -140,7 +174,8 @@ def stop(procs, grace: float = 10.0) -> None:
 
 def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), rate: float = 1.0,
            out=sys.stdout, aero: str = "node", controller: bool = False, record: str | None = None,
-           viz: bool = False, extra_nodes=(), namespace: str | None = None, network: bool = False) -> int:
+           viz: bool = False, extra_nodes=(), namespace: str | None = None, network: bool = False,
+           foxglove: int | None = None, progress_every: float | None = None) -> int:
     """Start the nodes of a case; `extra_nodes` are (name, module, params) started as well."""
     ns = _normalize_ns(namespace)
     if network:  # the normal interfaces, for the nodes and for our own probe
@@ -165,6 +200,8 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         params["wait_for_all_topics"] = True  # the bag starts with the initial state
     if viz:
         nodes.append(("rerun_bridge", "strainbeam_ros.ros.rerun_bridge", dict(common)))
+    if foxglove is not None:  # every topic of the run on ws://127.0.0.1:PORT (ros/foxglove_bridge.py)
+        nodes.append(("foxglove_bridge", "strainbeam_ros.ros.foxglove_bridge", {"port": int(foxglove)}))
     if controller:
         params["lockstep_trigger"] = "command"
         nodes.append(("controller", "strainbeam_ros.ros.controller_node", {}))
@@ -203,9 +240,21 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         # the run is over when the solver ends (the other nodes serve it), or on a signal, or when a
         # serving node dies: a recorder that cannot write must not leave the run going on unrecorded
         died = None
+        # progress: a live line on a terminal, a plain line every progress_every s otherwise
+        tty = out.isatty() if hasattr(out, "isatty") else False
+        every = progress_every if progress_every is not None else (0.5 if tty else 10.0)
+        probe.follow_progress()
+        shown = time.monotonic()
         while stopping["sig"] is None and procs[-1].poll() is None and died is None:
             died = next((n for n, p in zip(names[:-1], procs[:-1]) if p.poll() is not None), None)
-            time.sleep(0.05)
+            probe.spin(0.05)
+            if every > 0 and time.monotonic() - shown >= every:
+                shown = time.monotonic()
+                line = probe.progress_line(float(duration), record)
+                if line is not None:
+                    print(("\r" + line + "   ") if tty else line, end="" if tty else "\n", file=out, flush=True)
+        if tty:
+            print(file=out, flush=True)
         if stopping["sig"] is not None:
             print(f"stopping on {signal.Signals(stopping['sig']).name}", file=out, flush=True)
         if died is not None:
