@@ -40,6 +40,25 @@ def _count(text: str) -> int:
     return n
 
 
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number (an integer 0-65535), got {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port number (an integer 0-65535), got {port}")
+    return port
+
+
+def _foxglove_bridge(port: int):
+    """The Foxglove bridge (ros/foxglove_bridge.py) as a process beside the player, same ROS domain."""
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, "-m", "strainbeam_ros.ros.foxglove_bridge", "--ros-args", "-p",
+                             f"port:={port}", "-p", "scan_period:=0.2"], start_new_session=True)
+
+
 def add_parser(sub) -> None:
     sp = sub.add_parser("replay", help="republish a recorded bag with its recorded timing (pause/resume/seek "
                                        "services, /clock from the bag)")
@@ -62,6 +81,9 @@ def add_parser(sub) -> None:
     sp.add_argument("--max-gap", type=_number(False), default=60.0, metavar="S",
                     help="a gap of more than S s of bag time between two messages is skipped, with a line "
                          "saying so (default 60; 0: wait for every gap)")
+    sp.add_argument("--foxglove", nargs="?", type=_port, const=8765, default=None, metavar="PORT",
+                    help="serve the played topics to Foxglove on ws://127.0.0.1:PORT (default 8765); the first "
+                         "message waits for the bridge's subscriptions")
     sp.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
                     help="everything after it goes to ROS (remapping, namespace, log level)")
 
@@ -77,13 +99,18 @@ def run(args) -> int:
     import rclpy
 
     ros_args = ["strainbeam", "--ros-args", *args.ros_args] if args.ros_args else ["strainbeam"]
+    bridge = None
+    wait_for = int(args.wait_for_subscribers)
+    if args.foxglove is not None:
+        bridge = _foxglove_bridge(args.foxglove)
+        wait_for = max(wait_for, 1)  # the bridge subscribes to every played topic before the first message
     rclpy.init(args=ros_args)
     try:
         try:
             node = rn.PlayerNode(bag=str(args.bag), rate=float(args.rate), loop=bool(args.loop),
                                  start_offset=float(args.start_offset), topics=list(args.topics) or [""],
                                  clock=float(args.clock), start_paused=bool(args.start_paused),
-                                 delay=float(args.delay), wait_for_subscribers=int(args.wait_for_subscribers),
+                                 delay=float(args.delay), wait_for_subscribers=wait_for,
                                  max_gap=float(args.max_gap))
         except rn.ReplayError as e:  # a --ros-args -p override can still be bad
             raise CommandError(f"replay: {e}") from None
@@ -95,3 +122,12 @@ def run(args) -> int:
     finally:
         if rclpy.ok():
             rclpy.shutdown()
+        if bridge is not None:
+            import signal
+            import subprocess
+
+            bridge.send_signal(signal.SIGINT)
+            try:
+                bridge.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                bridge.kill()

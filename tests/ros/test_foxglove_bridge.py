@@ -52,7 +52,7 @@ def _port(proc, seen, timeout=120.0):
             return int(m.group(2))
 
 
-async def _client(port, want_topics, step, printed):
+async def _client(port, want_topics, step, printed, last_step=STEPS):
     """Connect, wait for the advertisements of want_topics, subscribe to them, then step() and collect
     the forwarded messages until every topic has the last step's (the initial state's too, if it left
     after the subscription)."""
@@ -76,7 +76,7 @@ async def _client(port, want_topics, step, printed):
         while not all(any(f"subscribed to {t}\n" in line for line in printed) for t in want_topics):
             await asyncio.sleep(0.05)  # polling a list the reader thread fills; bounded by the test's timeout
         await asyncio.get_running_loop().run_in_executor(None, step)
-        last = round(STEPS * DT * 1e9)
+        last = round(last_step * DT * 1e9)
         while not all(got.get(t) and got[t][-1][0] == last for t in want_topics):
             msg = await asyncio.wait_for(ws.read_message(), 120)
             assert msg is not None, "server closed"
@@ -141,3 +141,47 @@ def test_the_bridge_advertises_every_topic_and_forwards_the_bags_bytes(tmp_path)
         assert times == steps[-len(times):] and len(times) >= STEPS, (topic, times)  # every step, in order
         for t, payload in got[topic]:
             assert payload == bag[topic][t], (topic, t)
+
+
+def test_replay_with_foxglove_serves_the_bags_bytes(tmp_path):
+    """`strainbeam replay BAG --foxglove 0 --start-paused`: resumed once a client has subscribed, the
+    client gets every message of the played topics, byte for byte the bag's."""
+    from std_srvs.srv import Trigger
+
+    dom = domain()
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "strainbeam_ros.cli", "simulate", "cantilever_1m", "--duration", "0.01",
+                        "--set", *CASE, "--out", str(out)], env=env(dom), capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    player = subprocess.Popen([sys.executable, "-m", "strainbeam_ros.cli", "replay", str(out / "bag"), "--foxglove", "0",
+                               "--start-paused", "--topics", "/beam/poses", "/tf"], env=env(dom),
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=dom)
+    try:
+        printed = []
+        port = _port(player, printed)
+        node = rclpy.create_node("fox_replay_probe", context=ctx)
+        resume = node.create_client(Trigger, "/strainbeam_player/resume")
+        assert resume.wait_for_service(timeout_sec=120)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+
+        def go():
+            fut = resume.call_async(Trigger.Request())
+            ex.spin_until_future_complete(fut, timeout_sec=60)
+            assert fut.result() is not None and fut.result().success
+
+        channels, got = asyncio.run(asyncio.wait_for(_client(port, ["/beam/poses", "/tf"], go, printed, last_step=10),
+                                                     300))
+        assert player.wait(timeout=120) == 0, "".join(printed)
+    finally:
+        if player.poll() is None:
+            player.send_signal(2)
+            player.wait(timeout=60)
+        rclpy.shutdown(context=ctx)
+    bag = {}
+    for m in read_messages(out / "bag"):
+        bag.setdefault(m.topic, []).append(m.data)
+    for topic in ("/beam/poses", "/tf"):
+        assert [p for _, p in got[topic]] == bag[topic], topic  # every message, in order, byte for byte
