@@ -183,6 +183,8 @@ def _add_launch(sub):
                     help="DDS on the normal network interfaces (default: loopback only, config/dds/loopback.xml)")
     sp.add_argument("--foxglove", nargs="?", type=_port, const=8765, default=None, metavar="PORT",
                     help="serve every topic of the run to Foxglove on ws://127.0.0.1:PORT (default 8765)")
+    sp.add_argument("--frame-names", choices=("world", "rep105"), default="world",
+                    help="frame ids of G and B: world, body (default) or REP-105's odom, base_link")
     sp.add_argument("--progress", type=_nonnegative_float, default=None, metavar="S",
                     help="a progress line every S s of wall time (default: live on a terminal, every 10 s "
                          "otherwise; 0: none)")
@@ -666,7 +668,7 @@ def cmd_launch(args) -> int:
     return launch(str(path), pace=args.pace, duration=args.duration or 0.0, overrides=args.overrides,
                   rate=args.rate, aero=args.aero, controller=args.controller, record=args.record, viz=args.viz,
                   namespace=args.namespace, network=args.network, foxglove=args.foxglove,
-                  progress_every=args.progress)
+                  progress_every=args.progress, frame_names=args.frame_names)
 
 
 def cmd_schema(args) -> int:

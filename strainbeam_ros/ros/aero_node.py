@@ -35,6 +35,7 @@ PARAMETERS = {
     "case": "hale_wing_aero",
     "overrides": [""],
     "frame_prefix": "",
+    "frame_names": "world",  # as the solver's: world/body, or rep105 (odom/base_link)
 }
 
 # the protocol is lock-step: nothing may be dropped, and a reply is matched by sequence
@@ -60,7 +61,11 @@ class AeroNode(Node):
         self.model = AeroModel(asm, self.case.aero)
         self.server = pt.InflowServer(self.model, ga.AlphaParams.of(self.case.transient))
         self.members = [asm.structure.members[m].name for m in self.case.aero.members]
-        self.body = p["frame_prefix"] + frames.BODY_FRAME
+        self.names = p["frame_names"]
+        try:
+            self.world, self.body = frames.frame_ids(p["frame_prefix"], self.names)
+        except ValueError as e:
+            raise ConfigError(f"parameter frame_names: {e}") from None
         # no QoS event handlers: every answer goes through one executor wait, and each handler is one more
         # entity in it (ros/solver_node.py measured the cost)
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
@@ -72,7 +77,6 @@ class AeroNode(Node):
         # wind/command (in G), by stamp, under the solver's rules (messages.wind_from_msg, Held): this node
         # owns the aerodynamics in node mode, so it applies the wind itself
         self.wind = messages.Held()
-        self.world = p["frame_prefix"] + frames.WORLD_FRAME
         self._now_ns = 0  # sim time of the last committed step
         if self.case.aero.wind_input:
             from geometry_msgs.msg import Vector3Stamped
@@ -83,7 +87,7 @@ class AeroNode(Node):
 
     def _on_wind(self, msg):
         try:
-            start, wind = messages.wind_from_msg(msg, self.world, self.members)
+            start, wind = messages.wind_from_msg(msg, self.world, self.members, names=self.names)
             self.wind.put(start, wind, self._now_ns)
         except messages.CommandError as e:
             self.get_logger().warn(f"rejected wind: {e}", throttle_duration_sec=1.0)

@@ -14,21 +14,34 @@ R_ROS_PAPER = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
 WORLD_FRAME = "world"
 BODY_FRAME = "body"
+# the names of G and B (parameter `frame_names`): the project's, or REP-105's (odom: the inertial frame the
+# run starts in, which does not drift here; base_link: the body)
+FRAME_NAMES = {"world": (WORLD_FRAME, BODY_FRAME), "rep105": ("odom", "base_link")}
 
 
-def known_frames(prefix: str, members=()) -> list[str]:
-    """The frame ids this model's messages use: `<prefix>world` (G), `<prefix>body` (B) and the lifting
-    members' names (aero/state's frame_id, as published: without the prefix)."""
-    return [prefix + WORLD_FRAME, prefix + BODY_FRAME, *members]
+def frame_ids(prefix: str = "", names: str = "world") -> tuple[str, str]:
+    """(G's frame id, B's frame id): `<prefix>world`, `<prefix>body`, or with names="rep105"
+    `<prefix>odom`, `<prefix>base_link`."""
+    if names not in FRAME_NAMES:
+        raise ValueError(f"frame names must be one of {', '.join(FRAME_NAMES)}, got {names!r}")
+    world, body = FRAME_NAMES[names]
+    return prefix + world, prefix + body
 
 
-def frame_error(frame_id: str, prefix: str, members=(), accepted=(WORLD_FRAME,)) -> str | None:
-    """Why `frame_id` cannot be taken for a command given in one of the `accepted` frames (names without
-    the prefix), or None.  An empty frame id means the first accepted frame (ROS's default header)."""
-    if not frame_id or frame_id in [prefix + a for a in accepted]:
+def known_frames(prefix: str, members=(), names: str = "world") -> list[str]:
+    """The frame ids this model's messages use: G's and B's (frame_ids) and the lifting members' names
+    (aero/state's frame_id, as published: without the prefix)."""
+    return [*frame_ids(prefix, names), *members]
+
+
+def frame_error(frame_id: str, prefix: str, members=(), accepted=None, names: str = "world") -> str | None:
+    """Why `frame_id` cannot be taken for a command given in one of the `accepted` frame ids (default: G's),
+    or None.  An empty frame id means the first accepted frame (ROS's default header)."""
+    accepted = [frame_ids(prefix, names)[0]] if accepted is None else [prefix + a for a in accepted]
+    if not frame_id or frame_id in accepted:
         return None
-    known = known_frames(prefix, members)
-    want = " or ".join(repr(prefix + a) for a in accepted)
+    known = known_frames(prefix, members, names)
+    want = " or ".join(repr(a) for a in accepted)
     if frame_id in known:
         return f"frame {frame_id!r} is not accepted here (give it in {want}, or leave frame_id empty)"
     return f"unknown frame {frame_id!r} (known: {', '.join(known)}; this input takes {want} or an empty frame_id)"

@@ -175,7 +175,7 @@ def stop(procs, grace: float = 10.0) -> None:
 def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), rate: float = 1.0,
            out=sys.stdout, aero: str = "node", controller: bool = False, record: str | None = None,
            viz: bool = False, extra_nodes=(), namespace: str | None = None, network: bool = False,
-           foxglove: int | None = None, progress_every: float | None = None) -> int:
+           foxglove: int | None = None, progress_every: float | None = None, frame_names: str = "world") -> int:
     """Start the nodes of a case; `extra_nodes` are (name, module, params) started as well."""
     ns = _normalize_ns(namespace)
     if network:  # the normal interfaces, for the nodes and for our own probe
@@ -189,6 +189,8 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         dds.apply()
     params = {"case": case, "pace": pace, "duration": float(duration), "rate": float(rate), "aero_mode": aero}
     common = {"case": case}
+    names = {"frame_names": frame_names} if frame_names != "world" else {}  # G's and B's ids (ros/frames.py)
+    params.update(names)
     if overrides:
         params["overrides"] = common["overrides"] = "[" + ",".join(repr(o) for o in overrides) + "]"
     nodes = []
@@ -206,7 +208,7 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         params["lockstep_trigger"] = "command"
         nodes.append(("controller", "strainbeam_ros.ros.controller_node", {}))
     if aero == "node" and _has_aero(case, overrides):
-        nodes.append(("aero_node", "strainbeam_ros.ros.aero_node", common))
+        nodes.append(("aero_node", "strainbeam_ros.ros.aero_node", {**common, **names}))
     nodes.extend(extra_nodes)
     nodes.append(("solver_node", "strainbeam_ros.ros.solver_node", params))
     names = [n for n, _, _ in nodes]

@@ -473,7 +473,7 @@ def strip_subset(aev, on):
 
 
 def applied_loads_from_msg(msg, stations: dict, limits: InputLimits | None = None, frame_prefix: str = "",
-                           members=()) -> list:
+                           members=(), names: str = "world") -> list:
     """strainbeam_msgs/ExternalLoadArray -> [core.structure.AppliedLoad].  `stations` maps names to
     (member index, s).  Dead loads are in the world frame (REP-103 axes, converted to G here);
     follower loads in the local frame (w_x, w_y, w_z) as the message documents.  Rejects a header
@@ -482,7 +482,7 @@ def applied_loads_from_msg(msg, stations: dict, limits: InputLimits | None = Non
     `limits`, a stamp after the run's end."""
     from ..core.structure import AppliedLoad
 
-    err = frames.frame_error(msg.header.frame_id, frame_prefix, members)
+    err = frames.frame_error(msg.header.frame_id, frame_prefix, members, names=names)
     if err:
         raise CommandError(f"{err}; dead loads are in the world frame, follower loads in the local frame w")
     check_stamp(msg.header.stamp, limits)
@@ -526,7 +526,7 @@ def applied_loads_from_msg(msg, stations: dict, limits: InputLimits | None = Non
 
 
 def applied_loads_from_wrench(msg, station: str, stations: dict, limits: InputLimits | None = None,
-                              frame_prefix: str = "", members=()) -> list:
+                              frame_prefix: str = "", members=(), names: str = "world") -> list:
     """geometry_msgs/WrenchStamped of loads/wrench/<station> -> [core.structure.AppliedLoad]: a dead force
     and torque at the station, in the frame of its header (`<frame_prefix>world` or empty: REP-103 world
     axes), under the rules and limits of loads/external (it is read as a one-load ExternalLoadArray)."""
@@ -534,11 +534,11 @@ def applied_loads_from_wrench(msg, station: str, stations: dict, limits: InputLi
 
     load = ExternalLoad(station=station, force=msg.wrench.force, moment=msg.wrench.torque, follower=False)
     return applied_loads_from_msg(ExternalLoadArray(header=msg.header, loads=[load]), stations, limits,
-                                  frame_prefix, members)
+                                  frame_prefix, members, names)
 
 
-def wind_from_msg(msg, world: str | None = None, members=(), limits: InputLimits | None = None
-                  ) -> tuple[int, np.ndarray]:
+def wind_from_msg(msg, world: str | None = None, members=(), limits: InputLimits | None = None,
+                  names: str = "world") -> tuple[int, np.ndarray]:
     """geometry_msgs/Vector3Stamped (world frame, REP-103 axes, m/s) -> (start time ns, wind in G).
     Rejects NaN/Inf, a stamp after the run's end, and frames other than `world` (the prefixed world
     frame) or empty; without `world`, any frame id ending in 'world'."""
@@ -550,7 +550,7 @@ def wind_from_msg(msg, world: str | None = None, members=(), limits: InputLimits
         if fid and not fid.endswith(frames.WORLD_FRAME):
             raise CommandError(f"wind must be given in the world frame, got frame {fid!r}")
     else:
-        err = frames.frame_error(fid, world[:-len(frames.WORLD_FRAME)], members)
+        err = frames.frame_error(fid, world[:-len(frames.FRAME_NAMES[names][0])], members, names=names)
         if err:
             raise CommandError(f"wind must be given in the world frame: {err}")
     return check_stamp(msg.header.stamp, limits), frames.vector_from_ros(v)

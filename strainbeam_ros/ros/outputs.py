@@ -58,12 +58,11 @@ def topic_types(case, aero_published: bool) -> dict:
 class Outputs:
     """Message builder and the virtual gauges' electronics (their state advances every step)."""
 
-    def __init__(self, case, system, frame_prefix: str = "", embedded_aero=None):
+    def __init__(self, case, system, frame_prefix: str = "", embedded_aero=None, frame_names: str = "world"):
         self.case = case
         self.system = system
         self.tip = system.asm.tip_node(case.tip_member)
-        self.world = frame_prefix + frames.WORLD_FRAME
-        self.body = frame_prefix + frames.BODY_FRAME
+        self.world, self.body = frames.frame_ids(frame_prefix, frame_names)
         self.embedded_aero = embedded_aero  # publish aero/state from the solver's own model (embedded mode)
         self._members = None  # (member names, node counts) of beam/state
         self._gauge_matrix = None  # noise-free readings = this @ eps (sensors.reading_matrix)

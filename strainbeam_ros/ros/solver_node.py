@@ -131,6 +131,7 @@ RULES = {
     "modes": Rule(0, _integer(0)),  # 0: FEM
     "about": Rule("", _choice("", "undeformed", "deformed")),  # modes about ('' = the case's)
     "frame_prefix": Rule("", _text),
+    "frame_names": Rule("world", _choice(*frames.FRAME_NAMES)),  # G, B: world, body | rep105: odom, base_link
     "wait_for_subscribers": Rule(0, _integer(0)),  # hold the first publish until this many subscribers see beam/poses
     "wait_for_all_topics": Rule(False, _flag),  # hold it until every output topic has a subscriber (a recorder)
     "aero_mode": Rule("node", _choice("node", "embedded")),  # node: inflow in the aero node; embedded: in-process
@@ -216,7 +217,7 @@ class SolverNode(Node):
         self.embedded_aero = self.system.aero  # None without aero; the local strip geometry in node mode
         self.link = None
         if self.case.aero is not None and p["aero_mode"] == "node":
-            self.link = AeroLink(self.context, self.get_namespace(), p["frame_prefix"] + frames.BODY_FRAME,
+            self.link = AeroLink(self.context, self.get_namespace(), frames.frame_ids(p["frame_prefix"], p["frame_names"])[1],
                                  p["aero_timeout"], p["aero_startup_timeout"])
             self.system = partitioned.partition(self.system, self.link, p["aero_coupling"])
         tr = self.case.transient
@@ -230,12 +231,11 @@ class SolverNode(Node):
         if self.case.aero is not None:
             self.surfaces = {c.name: (c.min_deflection, c.max_deflection) for c in self.case.aero.control_surfaces}
             self.lifting = [self.case.structure.members[m].name for m in self.case.aero.members]
-        self.world = p["frame_prefix"] + frames.WORLD_FRAME
-        self.body = p["frame_prefix"] + frames.BODY_FRAME
+        self.world, self.body = frames.frame_ids(p["frame_prefix"], p["frame_names"])
         self.limits = self._limits()
         publish_aero = self.case.aero is not None and self.link is None
         self.out = outputs.Outputs(self.case, self.system, p["frame_prefix"],
-                                   self.embedded_aero if publish_aero else None)
+                                   self.embedded_aero if publish_aero else None, p["frame_names"])
         # no QoS event handlers on the outputs: each is one more entity in every wait of the step loop's spin
         # (measured: 14 publishers with rclpy's default handlers double a spin_once, 0.1 -> 0.3 ms); a
         # subscriber with an incompatible QoS still warns on its side
@@ -481,16 +481,16 @@ class SolverNode(Node):
 
     def _on_loads(self, msg):
         loads = messages.applied_loads_from_msg(msg, self.stations, self.limits, self.params["frame_prefix"],
-                                                self.lifting)
+                                                self.lifting, self.params["frame_names"])
         self.applied.put(messages.stamp_ns(msg.header.stamp), loads, self._now_ns())
 
     def _on_wrench(self, name: str, msg):
         loads = messages.applied_loads_from_wrench(msg, name, self.stations, self.limits, self.params["frame_prefix"],
-                                                   self.lifting)
+                                                   self.lifting, self.params["frame_names"])
         self.wrenches[name].put(messages.stamp_ns(msg.header.stamp), loads, self._now_ns())
 
     def _on_wind(self, msg):
-        start, wind = messages.wind_from_msg(msg, self.world, self.lifting, self.limits)
+        start, wind = messages.wind_from_msg(msg, self.world, self.lifting, self.limits, self.params["frame_names"])
         self.wind.put(start, wind, self._now_ns())
 
     def _now_ns(self) -> int:

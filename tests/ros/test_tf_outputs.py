@@ -139,3 +139,31 @@ def test_markers_draw_the_beam_where_beam_poses_puts_it():
         s2 = dataclasses.replace(s, index=k)
         counts.append(sum(t == "beam/markers" for t, _ in out.serialized(s2, info.evaluation, 1, 0.0)))
     assert counts == [1, 0, 0, 1, 0, 0]
+
+
+def test_rep105_frame_names_rename_world_and_body_everywhere():
+    """frame_names rep105: tf says odom -> base_link, every stamped output is in odom, and a command given
+    in odom is taken (in world it is refused, naming the known frames)."""
+    from strainbeam_ros.core import structure as stc  # noqa: F401
+    from strainbeam_ros.ros import frames
+    from strainbeam_msgs.msg import ExternalLoad, ExternalLoadArray
+
+    case, system, s, info = _run("cantilever_1m")
+    out = outputs.Outputs(case, system, "r1/", None, "rep105")
+    raw = out.serialized(s, info.evaluation, 1, 0.0)
+    (tf,), (static,) = _decoded(raw, "tf"), _decoded(raw, "tf_static")
+    assert (tf.transforms[0].header.frame_id, tf.transforms[0].child_frame_id) == ("r1/odom", "r1/base_link")
+    assert static.transforms[0].header.frame_id == "r1/base_link"
+    assert _decoded(raw, "beam/poses")[0].header.frame_id == "r1/odom"
+    (odom,) = _decoded(raw, "body/odom")
+    assert (odom.header.frame_id, odom.child_frame_id) == ("r1/odom", "r1/base_link")
+    stations = {"tip": (0, 1.0)}
+    arr = ExternalLoadArray(loads=[ExternalLoad(station="tip")])
+    arr.header.frame_id = "r1/odom"
+    assert messages.applied_loads_from_msg(arr, stations, None, "r1/", (), "rep105")
+    arr.header.frame_id = "r1/world"
+    with pytest.raises(messages.CommandError, match="r1/odom"):
+        messages.applied_loads_from_msg(arr, stations, None, "r1/", (), "rep105")
+    assert frames.frame_ids("", "rep105") == ("odom", "base_link")
+    with pytest.raises(ValueError):
+        frames.frame_ids("", "garbage")
