@@ -238,7 +238,10 @@ def test_two_namespaced_launches_on_one_domain_complete_and_record_only_themselv
     for ns, p in runs.items():
         assert _clean(p.text), p.text
         assert codes[ns] == 0, p.text
-        assert f"/{ns}/strainbeam_solver" in p.text
+        assert f"namespace /{ns}" in p.text
+        # the graph it listed (a 0.3 s run may be over before the listing sees its nodes): only its own
+        nodes = re.findall(r"^  (/\S+)$", p.text, re.M)
+        assert all(n.startswith(f"/{ns}/") for n in nodes), p.text
         topics = _topics_of(tmp_path / ns)
         # every topic of the run, /clock and /diagnostics included, under its namespace; nothing else
         assert {f"/{ns}/beam/poses", f"/{ns}/clock", f"/{ns}/diagnostics"} <= topics, topics
