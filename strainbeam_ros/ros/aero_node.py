@@ -43,7 +43,7 @@ COUPLING_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, hist
 # aero/state as the solver's outputs: reliable, volatile (a subscriber that comes late gets the states from
 # then on, no stale history); the first state of a run waits until every subscriber the graph shows has
 # matched this publisher (discovery is pairwise: the solver may hear a recorder before this node does)
-STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                        durability=DurabilityPolicy.VOLATILE)
 STATE_MATCH_TIMEOUT_S = 5.0  # wall time the first state waits for that
 

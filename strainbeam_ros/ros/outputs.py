@@ -33,15 +33,21 @@ GAUGE_TYPE = "strainbeam_msgs/msg/StrainGauge"
 LATCHED = ("tf_static",)  # published once per run (and after a reset): transient-local, depth 1
 
 
+OUTPUT_DEPTH = 1000  # samples a reliable writer keeps for a reader that lags (a recorder on a loaded machine)
+
+
 def publisher_qos(topic: str):
-    """The QoS the solver offers on `topic`: reliable, volatile, depth 10; the LATCHED topics transient
-    local with depth 1, so a late subscriber (RViz, a recorder) still gets the static frames."""
+    """The QoS the solver offers on `topic`: reliable, volatile, keeping the last OUTPUT_DEPTH samples (a
+    reliable writer drops the oldest unacknowledged sample beyond its depth: with depth 10 a recorder
+    lagging 10 steps behind a fast run lost states); the LATCHED topics transient local with depth 1, so
+    a late subscriber (RViz, a recorder) still gets the static frames."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     if topic in LATCHED:
         return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    return 10
+    return QoSProfile(depth=OUTPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 def topic_types(case, aero_published: bool) -> dict:

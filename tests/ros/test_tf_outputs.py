@@ -82,7 +82,8 @@ def test_tf_static_goes_out_once_per_run_and_again_after_a_reset():
     assert all(sum(t == "tf" for t, _ in out.serialized(s, info.evaluation, 1, 0.0)) == 1 for _ in range(2))
     q = outputs.publisher_qos("tf_static")
     assert q.durability == DurabilityPolicy.TRANSIENT_LOCAL and q.depth == 1
-    assert outputs.publisher_qos("tf") == 10
+    q = outputs.publisher_qos("tf")
+    assert q.durability == DurabilityPolicy.VOLATILE and q.depth == outputs.OUTPUT_DEPTH >= 1000
 
 
 def test_joint_states_carry_the_deflections_the_aerodynamics_applies():
