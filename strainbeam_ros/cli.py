@@ -33,6 +33,8 @@ from typing import Sequence
 
 import numpy as np
 
+from .commands import port_number
+
 PROG = "strainbeam"
 EXIT_OK = 0
 EXIT_INTERNAL = 1
@@ -181,23 +183,13 @@ def _add_launch(sub):
                          "runs on one ROS domain never mix")
     sp.add_argument("--network", action="store_true",
                     help="DDS on the normal network interfaces (default: loopback only, config/dds/loopback.xml)")
-    sp.add_argument("--foxglove", nargs="?", type=_port, const=8765, default=None, metavar="PORT",
+    sp.add_argument("--foxglove", nargs="?", type=port_number, const=8765, default=None, metavar="PORT",
                     help="serve every topic of the run to Foxglove on ws://127.0.0.1:PORT (default 8765)")
     sp.add_argument("--frame-names", choices=("world", "rep105"), default="world",
                     help="frame ids of G and B: world, body (default) or REP-105's odom, base_link")
     sp.add_argument("--progress", type=_nonnegative_float, default=None, metavar="S",
                     help="a progress line every S s of wall time (default: live on a terminal, every 10 s "
                          "otherwise; 0: none)")
-
-
-def _port(text: str) -> int:
-    try:
-        port = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port number (an integer 0-65535), got {text!r}") from None
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port number (an integer 0-65535), got {port}")
-    return port
 
 
 def _namespace(text: str) -> str:

@@ -8,12 +8,24 @@ the modules, so adding a command does not touch cli.py.
 """
 from __future__ import annotations
 
+import argparse
 import importlib
 import pkgutil
 
 
 class CommandError(Exception):
     """A bad input or an unusable file: printed as one line, exit code 2."""
+
+
+def port_number(text: str) -> int:
+    """argparse type of a TCP port (`launch --foxglove`, `replay --foxglove`): an integer 0-65535."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number (an integer 0-65535), got {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port number (an integer 0-65535), got {port}")
+    return port
 
 
 def modules():

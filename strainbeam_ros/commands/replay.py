@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from . import CommandError
+from . import CommandError, port_number
 
 DEFAULT_CLOCK_HZ = 100.0  # as `ros2 bag play --clock`
 
@@ -38,16 +38,6 @@ def _count(text: str) -> int:
     if n < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {n}")
     return n
-
-
-def _port(text: str) -> int:
-    try:
-        port = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port number (an integer 0-65535), got {text!r}") from None
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port number (an integer 0-65535), got {port}")
-    return port
 
 
 def _foxglove_bridge(port: int):
@@ -81,7 +71,7 @@ def add_parser(sub) -> None:
     sp.add_argument("--max-gap", type=_number(False), default=60.0, metavar="S",
                     help="a gap of more than S s of bag time between two messages is skipped, with a line "
                          "saying so (default 60; 0: wait for every gap)")
-    sp.add_argument("--foxglove", nargs="?", type=_port, const=8765, default=None, metavar="PORT",
+    sp.add_argument("--foxglove", nargs="?", type=port_number, const=8765, default=None, metavar="PORT",
                     help="serve the played topics to Foxglove on ws://127.0.0.1:PORT (default 8765); the first "
                          "message waits for the bridge's subscriptions")
     sp.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
