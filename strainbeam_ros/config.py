@@ -14,6 +14,7 @@ validation; values are parsed as YAML (``10``, ``1e-3``, ``[0, 0, 10]``,
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
@@ -183,7 +184,7 @@ class Items:
 
 
 BOUNDARIES = ("clamped", "free")
-TIME_KINDS = ("constant", "sine", "step", "ramp")
+TIME_KINDS = ("constant", "sine", "step", "ramp", "hat")
 SYMMETRIES = ("any", "symmetric", "antisymmetric")
 ABOUTS = ("undeformed", "deformed")
 TANGENTS = ("full", "constant")
@@ -236,7 +237,12 @@ SCHEMA: Block = Block({
             "length": POS,
             "section": STR,
             "elements": INT1,
-            "root": Block({"position": VEC3, "sweep": NUM, "dihedral": NUM, "pitch": NUM}),
+            # hung from B: position, sweep, dihedral, pitch; hung from another member: member, s, position (in
+            # the parent's local frame at s), orientation (one of the three forms)
+            "root": Block({"position": VEC3, "sweep": NUM, "dihedral": NUM, "pitch": NUM, "member": STR, "s": STATION,
+                           "orientation": Block({"quaternion": VEC4, "euler": VEC3,
+                                                 "axis_angle": Block({"axis": VEC3, "angle": NUM},
+                                                                     required=("axis", "angle"))})}),
             "initial_strain": VEC4,
         }, required=("name", "length", "section"))),
         "point_masses": Items(Block({
@@ -508,6 +514,19 @@ def apply_override(tree: dict, assignment: str, file: str) -> None:
 # Validation helpers: each takes the raw value and its dotted key.
 # --------------------------------------------------------------------------------------
 
+def _axis_quat(axis, angle: float) -> np.ndarray:
+    """Unit quaternion (x, y, z, w) of a rotation by `angle` about `axis`."""
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    return np.concatenate([np.sin(0.5 * angle) * a, [np.cos(0.5 * angle)]])
+
+
+def _quat_xyzw_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a b of (x, y, z, w) quaternions: rotation b, then a (R(a b) = R(a) R(b))."""
+    av, aw, bv, bw = a[:3], a[3], b[:3], b[3]
+    return np.concatenate([aw * bv + bw * av + np.cross(av, bv), [aw * bw - av @ bv]])
+
+
 class _V:
     """Validator bound to one file."""
 
@@ -639,7 +658,9 @@ class _V:
         inertia = tuple(self.number(ir.get(n), f"{ik}.{n}", 0.0, nonneg=True) for n in _INERTIA)
         return Section(stiffness=K, mass=mass, cg=cg, inertia=inertia)
 
-    def member(self, raw, key: str, sections: dict, elements_all: int | None) -> Member:
+    def member(self, raw, key: str, sections: dict, elements_all: int | None) -> tuple[Member, object]:
+        """The member (hung from B) and, for a member hung from another, the raw root.member and root.s,
+        resolved by `hang` once every member is known."""
         raw = self.mapping(raw, key, SCHEMA["structure"]["members"].sub)
         name = self.string(raw["name"], _join(key, "name"))
         length = self.number(raw["length"], _join(key, "length"), positive=True)
@@ -653,7 +674,17 @@ class _V:
             elements = elements_all
         rk = _join(key, "root")
         root = self.mapping(raw.get("root"), rk, SCHEMA["structure"]["members"].sub["root"])
-        return Member(
+        hung = root.get("member") is not None
+        if hung:
+            for k in ("sweep", "dihedral", "pitch"):
+                if root.get(k) is not None:
+                    raise self.err(f"{rk}.{k}", "applies to a member hung from the body only; give "
+                                                f"{rk}.orientation for one hung from root.member")
+        else:
+            for k in ("s", "orientation"):
+                if root.get(k) is not None:
+                    raise self.err(f"{rk}.{k}", f"needs {rk}.member (the member this one is hung from)")
+        member = Member(
             name=name, length=length, elements=elements, section=sections[sec],
             root_position=self.vector(root.get("position"), f"{rk}.position", 3, (0.0, 0.0, 0.0)),
             sweep=self.number(root.get("sweep"), f"{rk}.sweep", 0.0),
@@ -661,7 +692,76 @@ class _V:
             pitch=self.number(root.get("pitch"), f"{rk}.pitch", 0.0),
             initial_strain=self.vector(raw.get("initial_strain"), _join(key, "initial_strain"), 4,
                                        (0.0, 0.0, 0.0, 0.0)),
+            orientation=self.orientation(root.get("orientation"), f"{rk}.orientation") if hung else (0.0, 0.0, 0.0, 1.0),
         )
+        return member, ((self.string(root["member"], f"{rk}.member"), root.get("s")) if hung else None)
+
+    def orientation(self, raw, key: str) -> tuple[float, float, float, float]:
+        """A joint's rotation from the parent's local frame, as a unit quaternion (x, y, z, w): given as
+        quaternion [x, y, z, w], euler [yaw, pitch, roll] (rad, intrinsic z-y'-x'', R = Rz Ry' Rx'', the
+        sequence of sweep/dihedral/pitch: yaw = -sweep, pitch = -dihedral, roll = pitch) or axis_angle
+        {axis, angle (rad)}; none: no rotation."""
+        raw = self.mapping(raw, key, SCHEMA["structure"]["members"].sub["root"]["orientation"])
+        given = [k for k in ("quaternion", "euler", "axis_angle") if raw.get(k) is not None]
+        if len(given) > 1:
+            raise self.err(key, f"give exactly one of quaternion, euler or axis_angle (got {' and '.join(given)})")
+        if not given:
+            return (0.0, 0.0, 0.0, 1.0)
+        if given[0] == "quaternion":
+            q = np.array(self.vector(raw["quaternion"], f"{key}.quaternion", 4))
+            n = float(np.linalg.norm(q))
+            if abs(n - 1.0) > 1e-6:
+                raise self.err(f"{key}.quaternion", f"must be a unit quaternion [x, y, z, w] (its norm is {n:.9g})")
+            return tuple(float(c) for c in q / n)
+        if given[0] == "euler":
+            yaw, pitch, roll = self.vector(raw["euler"], f"{key}.euler", 3)
+            q = _quat_xyzw_mul(_quat_xyzw_mul(_axis_quat((0, 0, 1), yaw), _axis_quat((0, 1, 0), pitch)),
+                               _axis_quat((1, 0, 0), roll))
+            return tuple(float(c) for c in q)
+        ak = f"{key}.axis_angle"
+        aa = self.mapping(raw["axis_angle"], ak, SCHEMA["structure"]["members"].sub["root"]["orientation"]["axis_angle"])
+        axis = np.array(self.vector(aa["axis"], f"{ak}.axis", 3))
+        if not np.linalg.norm(axis) > 0:
+            raise self.err(f"{ak}.axis", "must not be zero")
+        return tuple(float(c) for c in _axis_quat(axis, self.number(aa["angle"], f"{ak}.angle")))
+
+    def hang(self, members: list[Member], hangs: list) -> list[Member]:
+        """Resolve root.member / root.s of the members hung from others: the parent must exist, come
+        earlier in the list (no cycle) and the joint must be one of its element ends (a node of its mesh)."""
+        names = [m.name for m in members]
+        parent = {}
+        for i, h in enumerate(hangs):
+            if h is None:
+                continue
+            pk = f"structure.members.{i}.root.member"
+            if h[0] not in names:
+                raise self.err(pk, f"no member named {h[0]!r} (members: {', '.join(names)})")
+            parent[i] = names.index(h[0])
+        for i in parent:
+            path, j = [i], parent[i]
+            while j in parent and j not in path:
+                path.append(j)
+                j = parent[j]
+            if j in path:
+                loop = " -> ".join(names[k] for k in path[path.index(j):] + [j])
+                raise self.err(f"structure.members.{i}.root.member", f"the members hang from each other in a cycle "
+                                                                      f"({loop}); one must hang from the body")
+        out = list(members)
+        for i, pi in parent.items():
+            rk = f"structure.members.{i}.root"
+            if pi > i:
+                raise self.err(f"{rk}.member", f"member {names[pi]!r} must be listed before {names[i]!r}, "
+                                               "which hangs from it")
+            P = members[pi]
+            s = self.station(hangs[i][1], f"{rk}.s", P, default=None if hangs[i][1] is not None else P.length)
+            ds = P.length / P.elements
+            k = int(round(s / ds))
+            if abs(k * ds - s) > 1e-9 * P.length:
+                raise self.err(f"{rk}.s", f"s = {_fmt(s)} is not an element end of member {P.name!r} (its "
+                                          f"{P.elements} elements end every {_fmt(ds)} m): the joint is a node of "
+                                          "the parent's mesh; move it or change the parent's elements")
+            out[i] = dataclasses.replace(members[i], parent=pi, parent_s=k * ds)
+        return out
 
     def time(self, raw, key: str) -> TimeFunction:
         raw = self.mapping(raw, key, _TIME)
@@ -724,11 +824,14 @@ class _V:
         if not raw_members:
             raise self.err("structure.members", "needs at least one member")
         members: list[Member] = []
+        hangs = []
         for i, mraw in enumerate(raw_members):
-            m = self.member(mraw, f"structure.members.{i}", sections, elements_all)
+            m, h = self.member(mraw, f"structure.members.{i}", sections, elements_all)
             if any(o.name == m.name for o in members):
                 raise self.err(f"structure.members.{i}.name", f"duplicate member name {m.name!r}")
             members.append(m)
+            hangs.append(h)
+        members = self.hang(members, hangs)
         masses = self.point_masses(st.get("point_masses"), members)
         structure = Structure(members=tuple(members), boundary=boundary, damping=damping, gravity=gravity,
                               point_masses=masses)

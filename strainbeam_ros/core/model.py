@@ -83,11 +83,17 @@ class Member:
     length: float
     elements: int
     section: Section
-    root_position: tuple[float, float, float] = (0.0, 0.0, 0.0)  # in B, m
+    root_position: tuple[float, float, float] = (0.0, 0.0, 0.0)  # in B, or in the parent's w at the joint; m
     sweep: float = 0.0  # rad
     dihedral: float = 0.0  # rad
     pitch: float = 0.0  # rad
     initial_strain: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # eps^0
+    # a member hung from another (a tree): its root sits at arc length parent_s of member `parent` (an index
+    # before this one), offset by root_position and rotated by `orientation` (unit quaternion x, y, z, w) from
+    # the parent's local frame w there; sweep/dihedral/pitch are then unused.  parent = -1: hung from B.
+    parent: int = -1
+    parent_s: float = 0.0
+    orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
 
 
 @dataclass(frozen=True)

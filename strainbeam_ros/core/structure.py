@@ -27,12 +27,19 @@ from . import kinematics as kin
 from .step.s1_kinematics import (evaluate as stations, generalized as generalized_k, h_of, h_rates as k1_h_rates,
                                  h_wrench as h_wrench_k, station_twists)
 from .lie import rotation_matrix
+from .rigid_body import quat_to_matrix
 from .model import Case, DistributedLoad, PointLoad, PointMass, Structure
 
 
 def _root_frame(member) -> np.ndarray:
+    """The member's root frame: in B (root position, sweep/dihedral/pitch), or for a member hung from another
+    the joint's constant offset in the parent's local frame w at the joint (position, quaternion x, y, z, w)."""
     G = np.eye(4)
-    G[0:3, 0:3] = rotation_matrix(member.sweep, member.dihedral, member.pitch)
+    if member.parent < 0:
+        G[0:3, 0:3] = rotation_matrix(member.sweep, member.dihedral, member.pitch)
+    else:
+        x, y, z, w = member.orientation
+        G[0:3, 0:3] = quat_to_matrix(np.array([w, x, y, z], float))
     G[0:3, 3] = member.root_position
     return G
 
@@ -68,6 +75,28 @@ class Assembly:
         """The flat arrays the compiled stages take (step.s0_layout)."""
         from .step.s0_layout import build
         return build(self)
+
+    @cached_property
+    def station_gather(self) -> np.ndarray:
+        """(K, E) index of each element's Jacobian twist at each station in [0, XiF, XiO] (0: the element is
+        not upstream of the station; 1 + j: element j is a strict ancestor of the station's element in the
+        tree, moving it by XiF_j; 1 + E + k: the station's own element, XiO_k): J of Eq. 5-6 in factored form."""
+        L = self.layout
+        E = L.el_ds.shape[0]
+        K = L.st_el.shape[0]
+        g = np.zeros((K, E), np.int64)
+        for k in range(K):
+            e = int(L.st_el[k])
+            g[k, e] = 1 + E + k
+            p = int(L.el_parent[e])
+            while p >= 0:
+                g[k, p] = 1 + p
+                p = int(L.el_parent[p])
+        return g
+
+    def undeformed_frames(self) -> np.ndarray:
+        """(Nn, 4, 4) node frames in B at the initial strains eps^0 (the undeformed shape)."""
+        return kinematics(self, self.eps0).G.copy()
 
     def tip_node(self, member: int = 0) -> int:
         return self.node_offsets[member] + self.chains[member].n_nodes - 1
@@ -202,39 +231,25 @@ class Kinematics:
     def h(self) -> np.ndarray:
         return kin.h_vector(self.G).reshape(-1)
 
-    @cached_property
-    def chains(self) -> tuple:
-        """kin.ChainState per member (its nodes, then its point-load stations)."""
-        out = []
-        Nn = self.asm.n_nodes
-        for mi, (ch, sl, off) in enumerate(zip(self.asm.chains, self.asm.eps_slices, self.asm.node_offsets)):
-            idx = list(range(off, off + ch.n_nodes)) + [Nn + i for i, (m, _) in enumerate(self.asm.station_of_load)
-                                                        if m == mi]
-            e = slice(sl.start // 4, sl.stop // 4)
-            out.append(kin.ChainState(
-                chain=ch, G=self.G_st[idx], Xi_full=self.XiF[e], Xi_own=self.XiO[idx],
-                G_ddot=None if self.G_ddot_st is None else self.G_ddot_st[idx],
-                V=None if self.V is None else self.V[idx]))
-        return tuple(out)
+    def dense_twists(self, stations=slice(None)) -> np.ndarray:
+        """(K, 6, n_eps) spatial twist of the selected stations per unit strain of every element (J_theta on
+        rows 0:3): the ancestors' XiF and the own element's XiO over the tree (Assembly.station_gather)."""
+        E = self.XiF.shape[0]
+        table = np.concatenate([np.zeros((1, 6, 4)), self.XiF, self.XiO])
+        Xi = table[self.asm.station_gather[stations]]  # (K, E, 6, 4)
+        return Xi.transpose(0, 2, 1, 3).reshape(Xi.shape[0], 6, 4 * E)
 
     @property
     def stations(self) -> tuple:
         """Per point load: (G (4,4), J_p (3, n_eps), J_theta (3, n_eps))."""
-        out = []
-        n = self.asm.n_eps
-        for (mi, k) in self.asm.station_of_load:
-            cs, sl = self.chains[mi], self.asm.eps_slices[mi]
-            _, Jt_k, Jp_k = cs.dense(slice(k, k + 1))
-            Jp = np.zeros((3, n))
-            Jt = np.zeros((3, n))
-            Jp[:, sl] = Jp_k[0]
-            Jt[:, sl] = Jt_k[0]
-            out.append((cs.G[k], Jp, Jt))
-        return tuple(out)
-
-    def node_slices(self):
-        for cs, sl, off in zip(self.chains, self.asm.eps_slices, self.asm.node_offsets):
-            yield cs, sl, slice(off, off + cs.chain.n_nodes)
+        Nn = self.asm.n_nodes
+        n = len(self.asm.point_loads)
+        if n == 0:
+            return ()
+        sel = slice(Nn, Nn + n)
+        Xi = self.dense_twists(sel)
+        J_h = kin.h_rates(self.G_st[sel], Xi)
+        return tuple((self.G_st[Nn + i], J_h[i, 0:3], Xi[i, 0:3]) for i in range(n))
 
     def h_rates(self, eps_rate: np.ndarray, body_twist: np.ndarray | None = None) -> np.ndarray:
         """J_he eps_rate (+ J_hb body_twist, body_twist = (v; omega)) as (12 Nn,), without forming J."""
@@ -261,27 +276,19 @@ class Kinematics:
         """(J^T, resultant (force; moment)) of node wrenches w (Nn, 6) (moment; force) about B's origin."""
         L = self.asm.layout
         Q = np.empty((self.XiF.shape[0], 4))
-        generalized_k(L.el_child, L.el_mid, L.el_end, self.XiF, self.XiO, np.ascontiguousarray(w), Q)
+        generalized_k(L.el_parent, L.el_member, L.root_node, L.el_mid, L.el_end, self.XiF, self.XiO, np.ascontiguousarray(w), Q)
         tot = w.sum(axis=0)
         return Q.reshape(-1), np.concatenate([tot[3:6], tot[0:3]])
 
     def dense_J_h(self) -> np.ndarray:
         """J_he (12 Nn, n_eps) (Eq. 6)."""
-        J = np.zeros((self.asm.n_nodes, 12, self.asm.n_eps))
-        for cs, sl, nodes in self.node_slices():
-            J[nodes, :, sl] = cs.dense(slice(0, cs.chain.n_nodes))[0]
-        return J.reshape(12 * self.asm.n_nodes, self.asm.n_eps)
+        Nn = self.asm.n_nodes
+        return kin.h_rates(self.G, self.dense_twists(slice(0, Nn))).reshape(12 * Nn, self.asm.n_eps)
 
     def dense_J_p_theta(self) -> tuple[np.ndarray, np.ndarray]:
         """(J_pe, J_theta_e) as (Nn, 3, n_eps) each."""
-        Nn = self.asm.n_nodes
-        Jp = np.zeros((Nn, 3, self.asm.n_eps))
-        Jt = np.zeros((Nn, 3, self.asm.n_eps))
-        for cs, sl, nodes in self.node_slices():
-            _, Jtheta, Jpp = cs.dense(slice(0, cs.chain.n_nodes))
-            Jp[nodes, :, sl] = Jpp
-            Jt[nodes, :, sl] = Jtheta
-        return Jp, Jt
+        Xi = self.dense_twists(slice(0, self.asm.n_nodes))
+        return kin.h_rates(self.G, Xi)[:, 0:3], Xi[:, 0:3]
 
 
 def kinematics(asm: Assembly, eps: np.ndarray, eps_dot: np.ndarray | None = None) -> Kinematics:

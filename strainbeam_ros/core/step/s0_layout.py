@@ -5,7 +5,10 @@ The compiled stages take only arrays and scalars.  This module turns a
 
 elements  e = 0..E-1, all members in order, each member's elements from root to tip
           (a topologically sorted tree: `el_parent[e]` is the element whose end frame
-          is e's start frame, -1 where e starts at its member's root frame)
+          is e's start frame, -1 where e starts at its member's root frame in B; a member
+          hung from another (Member.parent) starts at the parent's element that ends at the
+          joint, its root frame then being the joint's offset in that element's end frame,
+          and a parent member is listed before the members hung from it)
 nodes     n = 0..Nn-1, the paper's three nodes per element (shared ends), members in
           order: the member root node, then (mid, end) of every element
 stations  the nodes, then one station per point load (arbitrary arc length)
@@ -27,11 +30,10 @@ import numpy as np
 Layout = namedtuple("Layout", [
     "el_ds",         # (E,) element length
     "el_parent",     # (E,) int: element upstream of e, -1 at a member root
-    "el_child",      # (E,) int: element downstream of e, -1 at a member tip
     "el_member",     # (E,) int
     "el_mid",        # (E,) int: station/node index of the element's mid node
     "el_end",        # (E,) int: station/node index of the element's end node
-    "roots",         # (C, 4, 4) member root frames in B
+    "roots",         # (C, 4, 4) member root frames: in B, or for a hung member in the joint's frame
     "root_node",     # (C,) int: node index of each member's root
     "st_el",         # (K,) int: element of each station (the root node: element 0 of its member)
     "st_sigma",      # (K,) arc length of the station into its element
@@ -51,16 +53,38 @@ Layout = namedtuple("Layout", [
 _LIN = np.array([[1.0 / 3.0, 1.0 / 6.0], [1.0 / 6.0, 1.0 / 3.0]])
 
 
+def joint(st, chains, first, el_parent, roots, c) -> tuple[int, np.ndarray]:
+    """(element upstream of member c's first element, c's root frame) as the Layout holds them, members
+    before c already laid out.  A member hung at station s of its parent starts at the end of the parent's
+    element ending at s (s must be an element end: the joint is a node of the parent's mesh); at s = 0 it
+    shares the parent's own start, its joint offset composed with the parent's."""
+    mem, ch = st.members[c], chains[c]
+    if mem.parent < 0:
+        return -1, ch.root
+    if not 0 <= mem.parent < c:
+        raise ValueError(f"member {mem.name!r}: its parent must be listed before it")
+    ds = chains[mem.parent].ds
+    k = int(round(mem.parent_s / ds))
+    if abs(k * ds - mem.parent_s) > 1e-9 * max(ds, 1.0):
+        raise ValueError(f"member {mem.name!r}: root s = {mem.parent_s:g} is not an element end of its parent")
+    if k > 0:
+        return first[mem.parent] + k - 1, ch.root
+    return el_parent[first[mem.parent]], roots[mem.parent] @ ch.root
+
+
 def build(asm) -> Layout:
     """The Layout of a structure.Assembly."""
     st = asm.structure
-    el_ds, el_parent, el_child, el_member, el_mid, el_end = [], [], [], [], [], []
+    el_ds, el_parent, el_member, el_mid, el_end = [], [], [], [], []
     roots, root_node, st_el, st_sigma = [], [], [], []
     seg_a, seg_b, seg_w, seg_H, K_el = [], [], [], [], []
     e0 = 0
+    first = []
     for c, (mem, ch, off) in enumerate(zip(st.members, asm.chains, asm.node_offsets)):
         n = ch.n_elements
-        roots.append(ch.root)
+        first.append(e0)
+        up, root = joint(st, asm.chains, first, el_parent, roots, c)
+        roots.append(root)
         root_node.append(off)
         st_el.append(e0)
         st_sigma.append(0.0)
@@ -70,8 +94,7 @@ def build(asm) -> Layout:
         Kel = np.asarray(mem.section.stiffness, float) * ch.ds
         for e in range(n):
             el_ds.append(ch.ds)
-            el_parent.append(e0 + e - 1 if e > 0 else -1)
-            el_child.append(e0 + e + 1 if e < n - 1 else -1)
+            el_parent.append(e0 + e - 1 if e > 0 else up)
             el_member.append(c)
             el_mid.append(off + 2 * e + 1)
             el_end.append(off + 2 * e + 2)
@@ -101,7 +124,7 @@ def build(asm) -> Layout:
         st_sigma.append(pl.s - e * ch.ds)
     i = np.int64
     return Layout(
-        el_ds=np.array(el_ds, float), el_parent=np.array(el_parent, i), el_child=np.array(el_child, i),
+        el_ds=np.array(el_ds, float), el_parent=np.array(el_parent, i),
         el_member=np.array(el_member, i), el_mid=np.array(el_mid, i), el_end=np.array(el_end, i),
         roots=np.array(roots, float).reshape(-1, 4, 4), root_node=np.array(root_node, i),
         st_el=np.array(st_el, i), st_sigma=np.array(st_sigma, float), n_nodes=int(asm.n_nodes),

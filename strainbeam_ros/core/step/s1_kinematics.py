@@ -112,7 +112,11 @@ def chain_kinematics(el_ds, el_parent, el_end, el_member, roots, st_el, st_sigma
     and XiO (K,6,4), and if `dynamic`: station velocities V (K,6), accelerations at zero strain
     acceleration Vd (K,6), Gdd (K,4,4), element start velocities/accelerations (E,6), given strains
     eps (E,4) and rates eps_dot (E,4) (V, Vd, Gdd are left as they are when not `dynamic`).  Elements must be topologically sorted (parent < e);
-    an element with el_parent < 0 starts at its member's root frame roots[el_member[e]]."""
+    an element with el_parent < 0 starts at its member's root frame roots[el_member[e]] (in B); the first
+    element of a member hung from another starts at the joint, G[end of its parent element] @ roots[member]
+    (roots then holds the joint's constant offset in the parent's local frame).  A rigid joint carries the
+    spatial velocity and acceleration twists over unchanged (every frame fixed to one rigid body has the same
+    spatial twist), so the prefix sums below need nothing else at a joint."""
     E_n = el_ds.shape[0]
     K = st_el.shape[0]
     xi = np.empty((E_n, 6))
@@ -142,7 +146,10 @@ def chain_kinematics(el_ds, el_parent, el_end, el_member, roots, st_el, st_sigma
                 Vstart[e, i] = 0.0
                 Vdstart[e, i] = 0.0
         else:
-            Gs[e] = G[el_end[p]]
+            if el_member[p] != el_member[e]:
+                _mat4(G[el_end[p]], roots[el_member[e]], Gs[e])
+            else:
+                Gs[e] = G[el_end[p]]
             if dynamic:
                 for i in range(6):
                     Vstart[e, i] = V[el_end[p], i]
@@ -243,26 +250,31 @@ def h_wrench(G, f_h, out):
 
 
 @njit(cache=True)
-def generalized(el_child, el_mid, el_end, XiF, XiO, W, Q):
+def generalized(el_parent, el_member, root_node, el_mid, el_end, XiF, XiO, W, Q):
     """Update Q (E,4) = J^T of node wrenches W (Nn,6) (moment; force about B's origin):
-    Q_e = XiF_e^T (wrenches at e's end and downstream) + XiO_mid^T W_mid, by suffix sums."""
+    Q_e = XiF_e^T D_e + XiO_mid^T W_mid, D_e the wrenches at e's end and everywhere downstream of it, by
+    suffix sums over the tree: children (parent > ... > child in the sorted order) push their D, their mid
+    node's and, across a joint, the hung member's root node's wrench up into their parent element."""
     E_n = XiF.shape[0]
     D = np.zeros((E_n, 6))
     for e in range(E_n - 1, -1, -1):
         k = el_end[e]
-        for i in range(6):
-            D[e, i] = W[k, i]
-        ch = el_child[e]
-        if ch >= 0:
-            m = el_mid[ch]
-            for i in range(6):
-                D[e, i] += D[ch, i] + W[m, i]
         m = el_mid[e]
+        for i in range(6):
+            D[e, i] += W[k, i]
         for c in range(4):
             s = 0.0
             for i in range(6):
                 s += XiF[e, i, c] * D[e, i] + XiO[m, i, c] * W[m, i]
             Q[e, c] = s
+        p = el_parent[e]
+        if p >= 0:
+            for i in range(6):
+                D[p, i] += D[e, i] + W[m, i]
+            if el_member[p] != el_member[e]:
+                r = root_node[el_member[e]]
+                for i in range(6):
+                    D[p, i] += W[r, i]
 
 
 def evaluate(el_ds, el_parent, el_end, el_member, roots, st_el, st_sigma, eps, eps_dot=None):

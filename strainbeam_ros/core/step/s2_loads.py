@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 # model.TimeFunction kinds, in the order the compiled step numbers them
-TIME_KINDS = ("constant", "sine", "step", "ramp")
+TIME_KINDS = ("constant", "sine", "step", "ramp", "hat")
 
 _THIRD = 1.0 / 3.0
 _SIXTH = 1.0 / 6.0
@@ -34,8 +34,11 @@ def time_factor(kind, frequency, phase, start, duration, t):
     if kind == 2:
         return 1.0
     if duration <= 0.0:
-        return 1.0
-    return min(1.0, tau / duration)
+        return 1.0 if kind == 3 else 0.0
+    if kind == 3:
+        return min(1.0, tau / duration)
+    # hat: up to 1 over `duration`, back to 0 over the next, then 0 (a load pulse)
+    return max(0.0, 1.0 - abs(tau / duration - 1.0))
 
 
 @njit(cache=True)

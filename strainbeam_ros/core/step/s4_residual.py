@@ -166,7 +166,7 @@ def evaluate(L, Sy, X, W, q, qd, u, C_BG, dynamic, load_scale, Ae, AI, SA, t):
             W.ha[k, 0, i] -= gB[i]
     k2.mass_apply(L.seg_a, L.seg_b, L.seg_w, L.seg_H, W.ha, W.fh)
     k1.h_wrench(G, W.fh, W.wr)
-    k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, W.wr, W.Qe)
+    k1.generalized(L.el_parent, L.el_member, L.root_node, L.el_mid, L.el_end, W.XiF, W.XiO, W.wr, W.Qe)
     QB = np.zeros(6)
     for k in range(Nn):
         for i in range(3):
@@ -201,7 +201,7 @@ def evaluate(L, Sy, X, W, q, qd, u, C_BG, dynamic, load_scale, Ae, AI, SA, t):
     wr = np.empty((Nn, 6))
     k2.node_wrench(G, W.Fn, W.Mn, wr, RB)
     Qx = np.empty_like(RF)
-    k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Qx)
+    k1.generalized(L.el_parent, L.el_member, L.root_node, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Qx)
     RF += Qx
     # elastic forces and the residual at zero accelerations
     el = np.empty_like(RF)
@@ -245,7 +245,7 @@ def mass_times(L, Sy, W, x, out):
     wr = np.empty((Nn, 6))
     k1.h_wrench(G, fh, wr)
     Q = np.empty_like(W.eps)
-    k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Q)
+    k1.generalized(L.el_parent, L.el_member, L.root_node, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Q)
     project(Sy, Q, out)
     for i in range(Sy.n_body):
         out[nq + i] = 0.0
@@ -305,7 +305,7 @@ def _minus_generalized(L, Sy, W, F, M, out):
     RB = np.zeros(6)
     k2.node_wrench(W.G, F, M, wr, RB)
     Q = np.empty_like(W.eps)
-    k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Q)
+    k1.generalized(L.el_parent, L.el_member, L.root_node, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Q)
     tmp = np.empty(nq)
     project(Sy, Q, tmp)
     for i in range(nq):

@@ -147,7 +147,7 @@ def generalized_loads(L, Sy, X, W, zeta, Q, Qd):
             k2.applied(G, C_BG, X.ap_node, X.ap_weight, X.ap_force, X.ap_moment, X.ap_follower, Fn, Mn)
         wr = np.empty((Nn, 6))
         k2.node_wrench(G, Fn, Mn, wr, RB)
-        k1.generalized(L.el_child, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Qx)
+        k1.generalized(L.el_parent, L.el_member, L.root_node, L.el_mid, L.el_end, W.XiF, W.XiO, wr, Qx)
         RF += Qx
     k4.project(Sy, RF, Q)
     for i in range(Sy.n_body):
