@@ -83,15 +83,14 @@ class Outputs:
     @property
     def member_frames(self) -> tuple:
         """(frame ids, (n, 7) rows): each member's undeformed root frame in the body frame (its root
-        position and sweep/dihedral/pitch rotation, REP-103 axes).  The frame id is the member's name, as
-        aero/state uses it for its strip positions."""
-        from ..core.lie import rotation_matrix
-
-        ms = self.case.structure.members
-        R = np.array([rotation_matrix(m.sweep, m.dihedral, m.pitch) for m in ms])
-        rows = np.concatenate([frames.vector_to_ros(np.array([m.root_position for m in ms], float)),
-                               frames.quaternion_xyzw(frames.rotation_to_ros(R))], axis=1)
-        return [m.name for m in ms], rows
+        position and orientation; for a member hung from another, where the joint puts it on the undeformed
+        parent), REP-103 axes.  The frame id is the member's name, as aero/state uses it for its strip
+        positions."""
+        asm = self.system.asm
+        G = asm.undeformed_frames()[list(asm.node_offsets)]
+        rows = np.concatenate([frames.vector_to_ros(G[:, 0:3, 3]),
+                               frames.quaternion_xyzw(frames.rotation_to_ros(G[:, 0:3, 0:3]))], axis=1)
+        return [m.name for m in asm.structure.members], rows
 
     def _surfaces(self, deflections) -> tuple:
         """(names, deflections rad, rates rad/s) the control surfaces hold: the commanded ones, the case's
