@@ -241,8 +241,7 @@ SCHEMA: Block = Block({
             # the parent's local frame at s), orientation (one of the three forms)
             "root": Block({"position": VEC3, "sweep": NUM, "dihedral": NUM, "pitch": NUM, "member": STR, "s": STATION,
                            "orientation": Block({"quaternion": VEC4, "euler": VEC3,
-                                                 "axis_angle": Block({"axis": VEC3, "angle": NUM},
-                                                                     required=("axis", "angle"))})}),
+                                                 "axis_angle": Block({"axis": VEC3, "angle": NUM})})}),
             "initial_strain": VEC4,
         }, required=("name", "length", "section"))),
         "point_masses": Items(Block({
@@ -674,7 +673,16 @@ class _V:
             elements = elements_all
         rk = _join(key, "root")
         root = self.mapping(raw.get("root"), rk, SCHEMA["structure"]["members"].sub["root"])
-        hung = root.get("member") is not None
+        # every value's own type and range first, then the rules between keys
+        parent = None if root.get("member") is None else self.string(root["member"], f"{rk}.member")
+        s_raw = root.get("s")
+        if isinstance(s_raw, str):
+            if s_raw != "tip":
+                raise self.err(f"{rk}.s", f"expected a number or \"tip\", got {s_raw!r}")
+        elif s_raw is not None:
+            self.number(s_raw, f"{rk}.s", nonneg=True)
+        orientation = self.orientation(root.get("orientation"), f"{rk}.orientation")
+        hung = parent is not None
         if hung:
             for k in ("sweep", "dihedral", "pitch"):
                 if root.get(k) is not None:
@@ -692,38 +700,48 @@ class _V:
             pitch=self.number(root.get("pitch"), f"{rk}.pitch", 0.0),
             initial_strain=self.vector(raw.get("initial_strain"), _join(key, "initial_strain"), 4,
                                        (0.0, 0.0, 0.0, 0.0)),
-            orientation=self.orientation(root.get("orientation"), f"{rk}.orientation") if hung else (0.0, 0.0, 0.0, 1.0),
+            orientation=orientation,
         )
-        return member, ((self.string(root["member"], f"{rk}.member"), root.get("s")) if hung else None)
+        return member, ((parent, s_raw) if hung else None)
 
     def orientation(self, raw, key: str) -> tuple[float, float, float, float]:
         """A joint's rotation from the parent's local frame, as a unit quaternion (x, y, z, w): given as
         quaternion [x, y, z, w], euler [yaw, pitch, roll] (rad, intrinsic z-y'-x'', R = Rz Ry' Rx'', the
         sequence of sweep/dihedral/pitch: yaw = -sweep, pitch = -dihedral, roll = pitch) or axis_angle
         {axis, angle (rad)}; none: no rotation."""
-        raw = self.mapping(raw, key, SCHEMA["structure"]["members"].sub["root"]["orientation"])
-        given = [k for k in ("quaternion", "euler", "axis_angle") if raw.get(k) is not None]
-        if len(given) > 1:
-            raise self.err(key, f"give exactly one of quaternion, euler or axis_angle (got {' and '.join(given)})")
-        if not given:
-            return (0.0, 0.0, 0.0, 1.0)
-        if given[0] == "quaternion":
-            q = np.array(self.vector(raw["quaternion"], f"{key}.quaternion", 4))
+        sch = SCHEMA["structure"]["members"].sub["root"]["orientation"]
+        raw = self.mapping(raw, key, sch)
+        forms = {}
+        if raw.get("quaternion") is not None:
+            forms["quaternion"] = np.array(self.vector(raw["quaternion"], f"{key}.quaternion", 4))
+        if raw.get("euler") is not None:
+            forms["euler"] = self.vector(raw["euler"], f"{key}.euler", 3)
+        if raw.get("axis_angle") is not None:
+            ak = f"{key}.axis_angle"
+            aa = self.mapping(raw["axis_angle"], ak, sch["axis_angle"])
+            angle = None if aa.get("angle") is None else self.number(aa["angle"], f"{ak}.angle")
+            axis = np.array(self.vector(aa.get("axis"), f"{ak}.axis", 3))
+            if angle is None:
+                raise self.err(f"{ak}.angle", "is required")
+            if not np.linalg.norm(axis) > 0:
+                raise self.err(f"{ak}.axis", "must not be zero")
+            forms["axis_angle"] = (axis, angle)
+        if len(forms) > 1:
+            raise self.err(key, f"give exactly one of quaternion, euler or axis_angle (got {' and '.join(forms)})")
+        if "quaternion" in forms:
+            q = forms["quaternion"]
             n = float(np.linalg.norm(q))
             if abs(n - 1.0) > 1e-6:
                 raise self.err(f"{key}.quaternion", f"must be a unit quaternion [x, y, z, w] (its norm is {n:.9g})")
             return tuple(float(c) for c in q / n)
-        if given[0] == "euler":
-            yaw, pitch, roll = self.vector(raw["euler"], f"{key}.euler", 3)
+        if "euler" in forms:
+            yaw, pitch, roll = forms["euler"]
             q = _quat_xyzw_mul(_quat_xyzw_mul(_axis_quat((0, 0, 1), yaw), _axis_quat((0, 1, 0), pitch)),
                                _axis_quat((1, 0, 0), roll))
             return tuple(float(c) for c in q)
-        ak = f"{key}.axis_angle"
-        aa = self.mapping(raw["axis_angle"], ak, SCHEMA["structure"]["members"].sub["root"]["orientation"]["axis_angle"])
-        axis = np.array(self.vector(aa["axis"], f"{ak}.axis", 3))
-        if not np.linalg.norm(axis) > 0:
-            raise self.err(f"{ak}.axis", "must not be zero")
-        return tuple(float(c) for c in _axis_quat(axis, self.number(aa["angle"], f"{ak}.angle")))
+        if "axis_angle" in forms:
+            return tuple(float(c) for c in _axis_quat(*forms["axis_angle"]))
+        return (0.0, 0.0, 0.0, 1.0)
 
     def hang(self, members: list[Member], hangs: list) -> list[Member]:
         """Resolve root.member / root.s of the members hung from others: the parent must exist, come
