@@ -332,11 +332,14 @@ def cmd_modes(args) -> int:
     m = modes_of(case, about=about, count=args.count)
     rows = [{"index": i + 1, "frequency_hz": float(f), "label": lab, "symmetry": sym}
             for i, (f, lab, sym) in enumerate(zip(m.frequencies_hz, m.labels, m.symmetry))]
+    rigid = [float(f) for f in m.rigid_body_hz]
     if args.json:
-        _print_json({"modes": rows})
+        _print_json({"modes": rows, **({"rigid_body_hz": rigid} if rigid else {})})
         return EXIT_OK
     print(f"case {case.name}: {len(rows)} normal modes about the {about} shape "
           f"({case.structure.boundary}, {case.structure.n_strains} strain DOF)")
+    if rigid:
+        print(f"rigid-body roots [Hz]: {', '.join(f'{f:.3g}' for f in rigid)} (the six of a free structure)")
     print(f"{'#':>4}  {'frequency [Hz]':>15}  {'kind':<13} symmetry")
     for r in rows:
         print(f"{r['index']:>4}  {r['frequency_hz']:>15.6g}  {r['label']:<13} {r['symmetry']}")

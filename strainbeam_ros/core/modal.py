@@ -2,13 +2,13 @@
 
 Cantilever: K_FF Phi = omega^2 M_FF(eps_ref) Phi.  Free-free: the full
 [M_FF M_FB; M_BF M_BB] against blkdiag(K_FF, 0) gives six zero eigenvalues
-(rigid-body modes, dropped) and coupled modes whose elastic part Phi_F is the
+(rigid-body modes, dropped from the list and reported apart) and coupled modes whose elastic part Phi_F is the
 strain mode shape (Eq. 19-20).  Modes about a deformed state use M(eps_ref)
 with the same constant K (paper II.G).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
@@ -24,6 +24,9 @@ class Modes:
     labels: tuple[str, ...]
     energy_fractions: np.ndarray  # (k, 4) strain energy share of each strain component
     symmetry: tuple[str, ...]  # symmetric | antisymmetric | none (mirrored members only)
+    # free structure: the six rigid-body roots the elastic modes follow, sign(lambda) sqrt|lambda| / 2 pi
+    # (zero to round-off: K annihilates rigid motion); empty when clamped
+    rigid_body_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def mass_matrix(asm: stc.Assembly, eps: np.ndarray) -> np.ndarray:
@@ -62,8 +65,10 @@ def normal_modes(asm: stc.Assembly, eps_ref: np.ndarray | None = None, count: in
         Kf[:n, :n] = K
         K = Kf
     lam, V = sla.eigh(K, M)
+    rigid = np.zeros(0)
     if asm.free:
         order = np.argsort(lam)
+        rigid = np.sign(lam[order][:6]) * np.sqrt(np.abs(lam[order][:6])) / (2 * np.pi)
         lam, V = lam[order][6:], V[:, order][:, 6:]
     lam = np.clip(lam, 0.0, None)
     if count is not None:
@@ -81,7 +86,7 @@ def normal_modes(asm: stc.Assembly, eps_ref: np.ndarray | None = None, count: in
     frac = comp / np.maximum(comp.sum(axis=1, keepdims=True), 1e-300)
     labels = tuple(STRAIN_NAMES[i] for i in np.argmax(frac, axis=1))
     sym = tuple(_symmetry(asm, Phi[:, k]) for k in range(Phi.shape[1]))
-    return Modes(np.sqrt(lam) / (2 * np.pi), Phi, labels, frac, sym)
+    return Modes(np.sqrt(lam) / (2 * np.pi), Phi, labels, frac, sym, rigid)
 
 
 def select(modes: Modes, settings: ModalSettings, count: int | None = None) -> np.ndarray:

@@ -3,6 +3,7 @@ and each mistake as one line naming its key (load_case), exit code 2 from the CL
 from __future__ import annotations
 
 import copy
+import json
 import subprocess
 import sys
 
@@ -130,3 +131,15 @@ def test_the_cli_reports_a_bad_joint_in_one_line_with_exit_code_2(tmp_path, repo
     assert r.returncode == 2, r.stderr
     assert r.stdout == "" and "Traceback" not in r.stderr
     assert len(r.stderr.splitlines()) == 1 and "structure.members.1.root.member" in r.stderr
+
+
+def test_modes_of_the_free_elbow_report_six_rigid_body_roots_at_zero(repo_root):
+    r = subprocess.run([sys.executable, "-m", "strainbeam_ros.cli", "modes", "elbow_frame", "--set",
+                        "structure.boundary=free", "--count", "3", "--json"], cwd=repo_root,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    f1 = out["modes"][0]["frequency_hz"]
+    assert len(out["rigid_body_hz"]) == 6 and f1 > 0.1
+    # zero to the eigensolver's round-off: |lambda| below 1e-7 of the first elastic root's (measured 7e-9)
+    assert max(abs(f) for f in out["rigid_body_hz"]) < 3e-4 * f1, out
