@@ -42,6 +42,7 @@ from .core.model import (
     PointMass,
     Section,
     StaticSettings,
+    Thrust,
     Structure,
     TimeFunction,
     TransientSettings,
@@ -184,6 +185,7 @@ class Items:
 
 BOUNDARIES = ("clamped", "free")
 TIME_KINDS = ("constant", "sine", "step", "ramp")
+THRUST_TIME_KINDS = ("constant", "step", "ramp")  # a thrust schedule goes from 0 to `thrust`, never below 0
 SYMMETRIES = ("any", "symmetric", "antisymmetric")
 ABOUTS = ("undeformed", "deformed")
 TANGENTS = ("full", "constant")
@@ -256,6 +258,12 @@ SCHEMA: Block = Block({
             "name": STR, "member": STR, "s_start": STATION, "s_end": STATION, "force": VEC3,
             "moment": VEC3, "follower": BOOL, "time": _TIME,
         })),
+        # engines: a follower force along `direction` (unit, in w) at a station, commanded at run time
+        "thrust": Items(Block({
+            "name": Leaf(type="string", pattern=GAUGE_NAME), "member": STR, "s": STATION, "direction": VEC3,
+            "thrust": NUM, "min_thrust": NUM, "max_thrust": NUM, "max_rate": POS,
+            "time": Block({"kind": _enum(THRUST_TIME_KINDS), "start": NUM, "duration": NONNEG}),
+        }, required=("name", "s", "max_thrust"))),
     }),
     "static": Block({"load_steps": INT1, "max_iterations": INT1, "tolerance": POS, "tangent": _enum(TANGENTS)}),
     "transient": Block({
@@ -768,6 +776,8 @@ class _V:
                 time=self.time(raw.get("time"), f"{k}.time"),
             ))
 
+        engines = self.thrust(loads.get("thrust"), members, points)
+
         # solution settings
         d = StaticSettings()
         sr = self.mapping(top.get("static"), "static", SCHEMA["static"])
@@ -839,10 +849,51 @@ class _V:
         case = Case(
             name=name, structure=structure, point_loads=tuple(points), distributed_loads=tuple(dists),
             static=static, transient=transient, modal=modal, body=body, tip_member=tip,
-            description=description, aero=aero, gauges=gauges,
+            description=description, aero=aero, gauges=gauges, thrust=engines,
         )
         _check_resources(case, self.file)
         return case
+
+    def thrust(self, raw, members: list[Member], points: list) -> tuple:
+        """loads.thrust: each engine becomes a follower point load appended to `points` (after loads.points,
+        whose indices stay as written) and a model.Thrust naming it."""
+        out, names = [], {pl.name for pl in points}
+        for i, r in enumerate(self.list_of(raw, "loads.thrust")):
+            k = f"loads.thrust.{i}"
+            r = self.mapping(r, k, SCHEMA["loads"]["thrust"].sub)
+            name = self.string(r["name"], f"{k}.name")
+            if not re.fullmatch(GAUGE_NAME.strip("^$"), name):
+                raise self.err(f"{k}.name", f"must be a valid ROS name token (letters, digits, _), got {name!r}")
+            if name in names:
+                raise self.err(f"{k}.name", f"duplicate name {name!r} (engines and loads.points name stations)")
+            names.add(name)
+            mi = self.member_ref(r.get("member"), f"{k}.member", members)
+            s = self.station(r.get("s"), f"{k}.s", members[mi])
+            d = np.array(self.vector(r.get("direction"), f"{k}.direction", 3, (0.0, 1.0, 0.0)))
+            if abs(np.linalg.norm(d) - 1.0) > 1e-3:
+                raise self.err(f"{k}.direction", f"must be a unit vector in the local frame w, got |direction| = "
+                                                 f"{_fmt(float(np.linalg.norm(d)))}")
+            d = d / np.linalg.norm(d)
+            lo = self.number(r.get("min_thrust"), f"{k}.min_thrust", 0.0)
+            hi = self.number(r["max_thrust"], f"{k}.max_thrust")
+            if hi <= lo:
+                raise self.err(f"{k}.max_thrust", f"must exceed min_thrust ({_fmt(lo)} N), got {_fmt(hi)}")
+            thrust = self.number(r.get("thrust"), f"{k}.thrust", lo, lo=lo, hi=hi)
+            rate = math.inf
+            if r.get("max_rate") is not None:
+                rate = self.number(r["max_rate"], f"{k}.max_rate", positive=True)
+            tk = f"{k}.time"
+            tr = self.mapping(r.get("time"), tk, SCHEMA["loads"]["thrust"].sub["time"])
+            kind = self.choice(tr.get("kind"), f"{tk}.kind", THRUST_TIME_KINDS, "constant")
+            if kind != "constant" and lo > 0.0:
+                raise self.err(f"{tk}.kind", f"a {kind} schedule starts from 0 N, below min_thrust = {_fmt(lo)} N")
+            time = TimeFunction(kind=kind, start=self.number(tr.get("start"), f"{tk}.start", 0.0),
+                                duration=self.number(tr.get("duration"), f"{tk}.duration", 0.0, nonneg=True))
+            points.append(PointLoad(name=name, member=mi, s=s, force=tuple(float(x) for x in thrust * d),
+                                    follower=True, time=time))
+            out.append(Thrust(name=name, point_load=len(points) - 1, direction=tuple(float(x) for x in d),
+                              thrust=thrust, min_thrust=lo, max_thrust=hi, max_rate=rate))
+        return tuple(out)
 
     def point_masses(self, raw, members: list[Member]) -> tuple:
         out, names = [], set()

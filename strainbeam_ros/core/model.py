@@ -8,6 +8,7 @@ twist, bending about w_y (flat), bending about w_z (edge).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -123,6 +124,22 @@ class PointLoad:
     moment: tuple[float, float, float] = (0.0, 0.0, 0.0)  # N m
     follower: bool = False  # dead: fixed in G; follower: fixed in the local w frame
     time: TimeFunction = field(default_factory=TimeFunction)
+
+
+@dataclass(frozen=True)
+class Thrust:
+    """An engine or propeller: a follower force of magnitude `thrust` along the unit `direction` of the local
+    frame w at its station (it turns with the structure).  It is carried by the follower point load
+    Case.point_loads[point_load] (force = thrust * direction, the case's schedule `time`), whose magnitude a
+    run may command within [min_thrust, max_thrust] at up to max_rate (core.thrust)."""
+
+    name: str
+    point_load: int  # index into Case.point_loads
+    direction: tuple[float, float, float] = (0.0, 1.0, 0.0)  # unit, in w: w_y is forward on a wing member
+    thrust: float = 0.0  # N, the initial (and uncommanded) magnitude
+    min_thrust: float = 0.0  # N
+    max_thrust: float = math.inf  # N
+    max_rate: float = math.inf  # N/s, of a commanded change
 
 
 @dataclass(frozen=True)
@@ -254,3 +271,4 @@ class Case:
     description: str = ""
     aero: Aero | None = None
     gauges: tuple = ()  # core.sensors.GaugeSpec, the case's virtual strain gauges
+    thrust: tuple[Thrust, ...] = ()  # engines, each on one of point_loads

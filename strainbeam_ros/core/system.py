@@ -168,7 +168,8 @@ class BeamSystem:
                  with_mass: bool = True, dynamic: bool = True, inputs: dict | None = None) -> Evaluation:
         """The equations at a state, by the compiled stages (step.s4_residual.evaluate) in a workspace of
         its own.  `inputs` carries what can change at every step: {"deflections": {surface: (delta,
-        delta_dot)}, "applied_loads": [structure.AppliedLoad, ...], "wind": (3,) in G}."""
+        delta_dot)}, "applied_loads": [structure.AppliedLoad, ...], "wind": (3,) in G, "point_forces": {point-load
+        index: force (3,)} replacing those case loads' force and schedule (core.thrust)}."""
         from .step import s3_aero, s4_residual
         L, Sy, _, Ae = self._arrays
         W = s4_residual.allocate(L, self.nq, self.n_body, self.n_inflow)
@@ -298,9 +299,18 @@ def step_inputs_arrays(system: "BeamSystem", t: float, inputs: dict | None):
         ap_f[i] = ld.force
         ap_m[i] = ld.moment
         ap_fo[i] = ld.follower
+    pl_force = loads["pl_force"]
+    pl_factor = np.array([pl.time(t) for pl in asm.point_loads], float)
+    commanded = None if inputs is None else inputs.get("point_forces")
+    if commanded:
+        # a commanded point load (an engine's thrust, core.thrust) replaces its case force and schedule
+        pl_force = pl_force.copy()
+        for i, f in commanded.items():
+            pl_force[i] = f
+            pl_factor[i] = 1.0
     return Inputs(
-        pl_station=loads["pl_station"], pl_force=loads["pl_force"], pl_moment=loads["pl_moment"],
-        pl_follower=loads["pl_follower"], pl_factor=np.array([pl.time(t) for pl in asm.point_loads], float),
+        pl_station=loads["pl_station"], pl_force=pl_force, pl_moment=loads["pl_moment"],
+        pl_follower=loads["pl_follower"], pl_factor=pl_factor,
         dl_weight=loads["dl_weight"], dl_force=loads["dl_force"], dl_moment=loads["dl_moment"],
         dl_follower=loads["dl_follower"], dl_factor=np.array([dl.time(t) for dl in asm.distributed_loads], float),
         ap_node=ap_node, ap_weight=ap_w, ap_force=ap_f, ap_moment=ap_m, ap_follower=ap_fo)

@@ -242,7 +242,10 @@ def _full_tree() -> dict:
     """A case with every block: the flap case plus loads, modal, body and outputs entries."""
     tree = load_tree(REPO / "config" / "cases" / "hale_wing_flap.yaml")
     tree["loads"] = {"points": [{"s": "tip", "force": [0, 0, 1]}],
-                     "distributed": [{"s_start": 0.0, "s_end": 16.0, "force": [0, 0, 1]}]}
+                     "distributed": [{"s_start": 0.0, "s_end": 16.0, "force": [0, 0, 1]}],
+                     "thrust": [{"name": "engine", "member": "wing", "s": 8.0, "direction": [0, 1, 0],
+                                 "thrust": 10.0, "min_thrust": 0.0, "max_thrust": 100.0, "max_rate": 50.0,
+                                 "time": {"kind": "ramp", "start": 0.0, "duration": 1.0}}]}
     tree["modal"] = {"count": 4}
     tree["body"] = {}
     tree["outputs"] = {"tip_member": "wing"}
