@@ -105,7 +105,8 @@ def tf_message(t: float, parent: str, children, rows: np.ndarray):
 
 
 def joint_state(t: float, names, positions, velocities):
-    """sensor_msgs/JointState of the control surfaces: deflections (rad) and rates (rad/s), no effort."""
+    """sensor_msgs/JointState of the control surfaces (deflections rad, rates rad/s) or of the engines
+    (thrust/state: thrust N, its rate N/s), no effort."""
     from sensor_msgs.msg import JointState
 
     return JointState(header=header(t, ""), name=list(names), position=[float(x) for x in positions],
@@ -191,6 +192,30 @@ def deflections_from_joint_state(msg, surfaces: dict, limits: InputLimits | None
         if abs(dd) > max_rate:
             raise CommandError(f"deflection rate {dd:g} rad/s of {n!r} exceeds max_deflection_rate = {max_rate:g} rad/s")
         out[n] = (d, dd)
+    return out
+
+
+def thrust_from_joint_state(msg, engines, limits: InputLimits | None = None) -> dict:
+    """sensor_msgs/JointState of thrust/command -> {engine: thrust N} (position; velocity and effort are not
+    read).  `engines` are the case's engine names.  Rejects unknown names, NaN/Inf, a position array not
+    as long as the names, a stamp after limits.latest_ns, and a frame id: a magnitude has none (its
+    direction is the case's, in the local frame w).  Values beyond an engine's limits are not refused here:
+    the engine saturates them (core.thrust)."""
+    if msg.header.frame_id:
+        raise CommandError(f"frame {msg.header.frame_id!r}: a thrust command takes an empty frame_id (the "
+                           f"magnitude acts along the engine's direction in the local frame w)")
+    check_stamp(msg.header.stamp, limits)
+    names, pos = list(msg.name), list(msg.position)
+    if len(pos) != len(names):
+        raise CommandError(f"JointState arrays have lengths name {len(names)}, position {len(pos)}")
+    out = {}
+    for n, v in zip(names, pos):
+        if n not in engines:
+            raise CommandError(f"unknown engine {n!r} (known: {', '.join(engines) or 'none'})")
+        v = float(v)
+        if not math.isfinite(v):
+            raise CommandError(f"non-finite thrust for {n!r}")
+        out[n] = v
     return out
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import kinematics, sensors, solvers
+from ..core.thrust import scheduled
 from . import frames, messages
 
 # topic -> message type, for every topic a run publishes (strain_gauges/<name> added per gauge)
@@ -26,6 +27,7 @@ TOPIC_TYPES = {
     "tf": "tf2_msgs/msg/TFMessage",
     "tf_static": "tf2_msgs/msg/TFMessage",
     "joint_states": "sensor_msgs/msg/JointState",  # the control surfaces' deflections, when the case has any
+    "thrust/state": "sensor_msgs/msg/JointState",  # the engines' applied thrust (N) and rate (N/s), if any
     "beam/markers": "visualization_msgs/msg/MarkerArray",  # the beam in any ROS 3-D viewer, MARKER_RATE_HZ
 }
 MARKER_RATE_HZ = 30.0  # of sim time: beam/markers goes with every k-th state, k = round(1 / (30 Hz dt))
@@ -56,6 +58,8 @@ def topic_types(case, aero_published: bool) -> dict:
         del out["strain_gauges"]
     if case.aero is None or not case.aero.control_surfaces:
         del out["joint_states"]
+    if not case.thrust:
+        del out["thrust/state"]
     for g in case.gauges:
         out[f"strain_gauges/{g.name}"] = GAUGE_TYPE
     return out
@@ -105,6 +109,16 @@ class Outputs:
             pos.append(min(max(d, cs.min_deflection), cs.max_deflection))
             vel.append(dd)
         return names, pos, vel
+
+    def _engines(self, t: float, thrust) -> tuple:
+        """(names, thrust N, rate N/s over the last step) of the engines: `thrust` = (applied, rate) of the
+        solver node's actuators (core.thrust), or without one the case's schedule, as `simulate` applies it."""
+        names = [th.name for th in self.case.thrust]
+        if thrust is not None:
+            return names, thrust[0], thrust[1]
+        dt = self.case.transient.dt
+        now = scheduled(self.case, t)
+        return names, now, (now - scheduled(self.case, t - dt)) / dt
 
     def _markers(self, a, s) -> list:
         """beam/markers' content (messages.marker_array_cdr tuples), REP-103 axes in the world frame:
@@ -200,7 +214,7 @@ class Outputs:
             a["aero"] = (lam, am.loads(am.strip_motion(ev.kin, beta[:system.n_body], acc), lam, s.t, C.T, deflections))
         return a
 
-    def messages(self, s, ev, iterations: int, residual: float, deflections=None) -> list:
+    def messages(self, s, ev, iterations: int, residual: float, deflections=None, thrust=None) -> list:
         """[(topic, message)] for the state s (ev: its evaluation), in publishing order (typed messages,
         one Python object per element: the reference serialized() is checked against)."""
         system = self.system
@@ -229,6 +243,8 @@ class Outputs:
             out.append(("tf_static", messages.tf_message(t, self.body, *self.member_frames)))
         if self.case.aero is not None and self.case.aero.control_surfaces:
             out.append(("joint_states", messages.joint_state(t, *self._surfaces(deflections))))
+        if self.case.thrust:
+            out.append(("thrust/state", messages.joint_state(t, *self._engines(t, thrust))))
         if s.index % self.marker_every == 0:
             out.append(("beam/markers", messages.marker_array(t, self.world, self._markers(a, s))))
         out.append(("/clock", messages.clock(t)))
@@ -240,7 +256,7 @@ class Outputs:
         return np.concatenate([frames.vector_to_ros(s.pose.P_B),
                                frames.quaternion_xyzw(frames.rotation_to_ros(C))])[None]
 
-    def serialized(self, s, ev, iterations: int, residual: float, deflections=None) -> list:
+    def serialized(self, s, ev, iterations: int, residual: float, deflections=None, thrust=None) -> list:
         """[(topic, CDR bytes)]: the same messages as messages(), serialized straight from the arrays
         (what the solver node publishes and the offline bag writes)."""
         system = self.system
@@ -270,6 +286,8 @@ class Outputs:
             out.append(("tf_static", messages.tf_message_cdr(t, self.body, *self.member_frames)))
         if self.case.aero is not None and self.case.aero.control_surfaces:
             out.append(("joint_states", messages.joint_state_cdr(t, *self._surfaces(deflections))))
+        if self.case.thrust:
+            out.append(("thrust/state", messages.joint_state_cdr(t, *self._engines(t, thrust))))
         if s.index % self.marker_every == 0:
             out.append(("beam/markers", messages.marker_array_cdr(t, self.world, self._markers(a, s))))
         out.append(("/clock", messages.clock_cdr(t)))

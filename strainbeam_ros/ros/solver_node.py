@@ -13,6 +13,8 @@ Topics (relative names, so namespaces and remapping work; REP-103 frames, see ro
   /diagnostics             diagnostic_msgs/DiagnosticArray    real-time factor, iterations, commands received,
                                                               rejected, dropped
   control_surfaces/command sensor_msgs/JointState    (subscribed) deflections, rad (velocity optional)
+  thrust/command           sensor_msgs/JointState    (subscribed, cases with loads.thrust) thrust, N (position)
+  thrust/state             sensor_msgs/JointState    the engines' applied thrust, N, and its rate, N/s
   loads/external, wind/command                       (subscribed) loads, wind (held from their stamp on)
   loads/wrench/<station>   geometry_msgs/WrenchStamped (subscribed) one station's dead force and torque
 Services: ~/pause, ~/resume, ~/reset, ~/step (std_srvs/Trigger: one step),
@@ -59,6 +61,7 @@ from ..config import ConfigError, load_case, resolve_case_path
 from ..core import solvers
 from ..core.aero import partitioned
 from ..core.integrators import generalized_alpha as ga
+from ..core.thrust import ThrustActuators
 from . import frames, messages, outputs, stopping
 from .aero_link import AeroLink
 from .pacing import Pacer
@@ -257,6 +260,10 @@ class SolverNode(Node):
         self.wind = messages.Held()  # (wind in G) from wind/command, by stamp
         if self.case.aero is not None and self.case.aero.wind_input:
             self._subscribe("wind", Vector3Stamped, "wind/command", self._on_wind)
+        # the engines (loads.thrust): commanded like the control surfaces, saturated at their limits
+        self.thrust = ThrustActuators(self.case)
+        if self.case.thrust:
+            self._subscribe("thrust", JointState, "thrust/command", self._on_thrust)
         self.stations = _stations(self.case)
         # loads/wrench/<station>: geometry_msgs/WrenchStamped, the ros_gz / ros2_control way, one topic per
         # member end and point-load station (the single-member aliases 'tip' and 'root' have none: one
@@ -410,6 +417,7 @@ class SolverNode(Node):
 
     def reset(self):
         self.state = solvers.initial(self.system, self.case)
+        self.thrust.reset(self.state.t)  # back on the case's schedule, as the initial state has it
         self.out.reset(self.state.t)
         self.iterations = 0
         self.residual = 0.0
@@ -496,6 +504,13 @@ class SolverNode(Node):
     def _now_ns(self) -> int:
         return int(round(self.state.t * 1e9))
 
+    def _on_thrust(self, msg: JointState):
+        for name, value in messages.thrust_from_joint_state(msg, self.thrust.names, self.limits).items():
+            applied = self.thrust.command(name, value)
+            if applied != value:
+                self.get_logger().info(f"thrust/command: {value:g} N for {name!r} saturated at {applied:g} N",
+                                       throttle_duration_sec=1.0)
+
     def _on_command(self, msg: JointState):
         self.deflections.update(messages.deflections_from_joint_state(msg, self.surfaces, self.limits))
         self.last_command_ns = messages.stamp_ns(msg.header.stamp)
@@ -525,6 +540,7 @@ class SolverNode(Node):
     def advance(self) -> bool:
         if self.finished:
             return False
+        self.thrust.advance(self.state.t + self.dt, self.dt)
         inputs = self._inputs(self.state.t + self.dt)
         if self.link is not None:
             inputs = partitioned.step_inputs(inputs, self.state.index + 1, self.dt)
@@ -565,11 +581,15 @@ class SolverNode(Node):
         wind = self.wind.at(ns)
         if wind is not None:
             out["wind"] = wind  # the aero node applies its own copy in node mode
+        if self.case.thrust:
+            out["point_forces"] = self.thrust.point_forces()  # applied over the step (advance() moved them)
         return out or None
 
     def publish(self, s: ga.State, ev):
         inputs = self._inputs(s.t) or {}
-        for topic, data in self.out.serialized(s, ev, self.iterations, self.residual, inputs.get("deflections")):
+        thrust = (self.thrust.applied, self.thrust.rate) if self.case.thrust else None
+        for topic, data in self.out.serialized(s, ev, self.iterations, self.residual, inputs.get("deflections"),
+                                               thrust):
             self.pubs[topic].publish(data)  # CDR bytes built from the arrays (ros/messages.py)
         if s.index % 10 == 0:
             self._diagnose()
@@ -637,6 +657,8 @@ class SolverNode(Node):
         for key, x in self.inputs.items():
             out.update({f"{key}_received": x["received"], f"{key}_rejected": x["rejected"],
                         f"{key}_dropped": x["dropped"]})
+        if self.case.thrust:
+            out["thrust_clipped"] = self.thrust.clipped  # command entries saturated at an engine's limit
         return out
 
     def _coupling_figures(self) -> dict:
