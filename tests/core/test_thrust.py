@@ -18,6 +18,7 @@ from scipy.optimize import brentq
 from strainbeam_ros import cli
 from strainbeam_ros.config import load_case
 from strainbeam_ros.core import solvers
+from strainbeam_ros.core.integrators import generalized_alpha as ga
 from strainbeam_ros.core.system import Pose
 from strainbeam_ros.core.thrust import ThrustActuators, scheduled
 
@@ -187,3 +188,32 @@ def test_an_engine_cannot_share_a_point_loads_name(tmp_path):
     path.write_text(yaml.safe_dump(_tree([dict(UP, name="tip_force")], [{"name": "tip_force", "s": "tip"}])))
     with pytest.raises(Exception, match=r"loads\.thrust\.0\.name: duplicate name 'tip_force'"):
         load_case(path)
+
+
+def test_simulate_applies_the_schedule_as_the_solver_nodes_actuators_do(tmp_path):
+    """`simulate` (compiled blocks, the case's point loads and their time rows) and the node's per-step path
+    (ThrustActuators uncommanded -> point_forces) give one history; the ramp is what moves the tip."""
+    tree = _tree([dict(UP, thrust=30.0, time={"kind": "ramp", "start": 0.002, "duration": 0.005}),
+                  {"name": "pusher", "s": 0.5, "thrust": 1.0, "max_thrust": 5.0}])
+    tree["structure"]["sections"]["s"]["inertia"] = {"torsion": 1.3e-4, "flat_bending": 5e-6, "edge_bending": 1.25e-4}
+    tree["transient"] = {"duration": 0.012, "dt": 1e-3}
+    path = tmp_path / "ramp.yaml"
+    path.write_text(yaml.safe_dump(tree))
+    case = load_case(path)
+    system, _, _ = solvers.build_system(case)
+    embedded = np.array(solvers.simulate(case, system, record_nodes=False).tip_position)
+    act = ThrustActuators(case)
+    s = solvers.initial(system, case)
+    p, dt = ga.AlphaParams.of(case.transient), case.transient.dt
+    tip = system.asm.tip_node(0)
+    z = [0.0]
+    applied = []
+    for _ in range(12):
+        act.advance(s.t + dt, dt)
+        applied.append(act.applied[0])
+        s, info = ga.step(system, s, dt, p, {"point_forces": act.point_forces()})
+        z.append(info.evaluation.kin.p[tip, 2])
+    np.testing.assert_allclose(applied, 30.0 * np.clip((np.arange(1, 13) * dt - 0.002) / 0.005, 0, 1), atol=1e-12)
+    assert embedded.shape[0] == 13
+    np.testing.assert_allclose(embedded[:, 2], z, rtol=0, atol=1e-12)
+    assert embedded[-1, 2] > 1e-4
