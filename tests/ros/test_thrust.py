@@ -1,8 +1,9 @@
 """Thrust in the loop: thrust/command (sensor_msgs/JointState, position = N) converted and checked on its
 own, the serialized thrust/state equal to the typed one, and over real DDS a lock-step run in which a
 command above max_thrust is applied saturated (thrust/state and the tip both say so) while a bad command
-is rejected and counted on /diagnostics."""
+is rejected and counted on /diagnostics, all under a launch namespace."""
 import math
+import subprocess
 import time
 
 import numpy as np
@@ -25,9 +26,11 @@ from strainbeam_ros.core import solvers  # noqa: E402
 from strainbeam_ros.core.integrators import generalized_alpha as ga  # noqa: E402
 from strainbeam_ros.core.thrust import ThrustActuators  # noqa: E402
 from strainbeam_ros.ros import messages, outputs  # noqa: E402
-from graph_helpers import domain as graph_domain, spawn  # noqa: E402
+from strainbeam_ros.ros import launcher  # noqa: E402
+from graph_helpers import domain as graph_domain, env as graph_env  # noqa: E402
 
 STEPS = 6
+NS = "/uav"
 MAX = 50.0
 CASE = {
     "name": "thrust_tip",
@@ -113,23 +116,26 @@ def _core_tip_z(case, thrust):
 
 
 def test_a_thrust_command_over_the_limit_is_applied_saturated_and_a_bad_one_counted(case_file):
+    """In a namespace, as `strainbeam launch --namespace uav` starts the solver (launcher._node_cmd)."""
     domain = graph_domain()
-    proc = spawn(domain, "solver_node", f"case:={case_file}", "pace:=lockstep", "wait_for_subscribers:=1")
+    cmd = launcher._node_cmd("strainbeam_ros.ros.solver_node", {"case": case_file, "pace": "lockstep",
+                                                                "wait_for_subscribers": 1}, NS)
+    proc = subprocess.Popen(cmd, env=graph_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     try:
         node = rclpy.create_node("probe", context=ctx)
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
         tips, states, diags = {}, {}, []
-        node.create_subscription(PoseArray, "beam/poses", lambda m: tips.__setitem__(
+        node.create_subscription(PoseArray, f"{NS}/beam/poses", lambda m: tips.__setitem__(
             messages.stamp_ns(m.header.stamp), m.poses[-1].position.z), qos)
-        node.create_subscription(JointState, "thrust/state", lambda m: states.__setitem__(
+        node.create_subscription(JointState, f"{NS}/thrust/state", lambda m: states.__setitem__(
             messages.stamp_ns(m.header.stamp), dict(zip(m.name, m.position))), qos)
-        node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, qos)
-        pub = node.create_publisher(JointState, "thrust/command", qos)
+        node.create_subscription(DiagnosticArray, f"{NS}/diagnostics", diags.append, qos)
+        pub = node.create_publisher(JointState, f"{NS}/thrust/command", qos)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        client = node.create_client(StepN, "/strainbeam_solver/step_n")
+        client = node.create_client(StepN, f"{NS}/strainbeam_solver/step_n")
         assert client.wait_for_service(timeout_sec=120)
         while pub.get_subscription_count() == 0:
             ex.spin_once(timeout_sec=0.05)
