@@ -11,6 +11,12 @@ message's own stamp, as the recorder logs it), and the server broadcasts /clock 
 Foxglove's timeline is the simulation's.  Clients connect with the WebSocket subprotocol
 `foxglove.sdk.v1` to ws://127.0.0.1:PORT (Foxglove: "Open connection" -> "Foxglove WebSocket").
 The server listens on 127.0.0.1 unless `host` says otherwise (the user's explicit choice).
+
+foxglove-sdk 0.30.3 queues a channel's advertisement to a client before it records the channel as
+advertised to that client: a subscription that arrives in between is refused (the client gets the error
+status "Unknown channel ID: N", the bridge prints "... attempted to subscribe to unknown channel: N").
+Rare, likelier on a loaded machine; the channel is there, so a client that subscribes again (or
+reconnects) gets the topic.
 """
 from __future__ import annotations
 

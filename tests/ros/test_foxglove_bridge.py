@@ -1,6 +1,7 @@
 """Foxglove live: every topic advertised with its ros2msg schema, the messages byte-identical to a bag."""
 import asyncio
 import json
+import re
 import struct
 import subprocess
 import sys
@@ -30,7 +31,6 @@ def _port(proc, seen, timeout=120.0):
     """The port the bridge announces (its log line and its stdout line both say ws://HOST:PORT); every line
     it prints goes to `seen`."""
     import queue
-    import re
     import threading
 
     lines = queue.Queue()
@@ -58,33 +58,62 @@ async def _client(port, want_topics, step, printed, last_step=STEPS):
     after the subscription)."""
     ws = await websocket_connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"])
     assert ws.selected_subprotocol == "foxglove.sdk.v1"
-    channels = {}
-    got = {}
+    inbox = asyncio.Queue()
+
+    async def read():  # one reader for the connection: a message is never lost to a cancelled read
+        while True:
+            msg = await ws.read_message()
+            inbox.put_nowait(msg)
+            if msg is None:
+                return
+
+    reader = asyncio.create_task(read())
+    channels, got, subs, topic_of, refused = {}, {}, [], {}, []
+
+    async def take(timeout=120.0):
+        """The next message from the server (None: none came within `timeout`), handled: advertisements
+        kept, message data collected, a refused subscription sent again."""
+        try:
+            msg = await asyncio.wait_for(inbox.get(), timeout)
+        except asyncio.TimeoutError:
+            return None
+        assert msg is not None, "server closed"
+        if isinstance(msg, str):
+            m = json.loads(msg)
+            if m["op"] == "advertise":
+                channels.update({c["id"]: c for c in m["channels"]})
+            elif m["op"] == "status" and m["level"] == 2:  # an error
+                # foxglove-sdk 0.30.3 sends a channel's advertisement before it records the channel as
+                # advertised to this client: a subscription that arrives in between is refused as unknown
+                # (seen on a loaded machine). The channel exists; subscribing again is the remedy.
+                cid = re.fullmatch(r"Unknown channel ID: ([0-9]+)", m["message"])
+                again = [s for s in subs if cid and s["channelId"] == int(cid.group(1))]
+                assert again, m["message"]  # any other error is the bridge's or the test's
+                refused.append(m["message"])
+                await ws.write_message(json.dumps({"op": "subscribe", "subscriptions": again}))
+        elif msg[0] == 1:  # message data: op, subscription, log time, payload
+            sub, log_time = struct.unpack_from("<IQ", msg, 1)
+            got.setdefault(topic_of[sub], []).append((log_time, msg[13:]))
+        return msg
+
     try:
         while not set(want_topics) <= {c["topic"] for c in channels.values()}:
-            msg = await asyncio.wait_for(ws.read_message(), 120)
-            assert msg is not None, "server closed"
-            if isinstance(msg, str):
-                m = json.loads(msg)
-                if m["op"] == "advertise":
-                    channels.update({c["id"]: c for c in m["channels"]})
-        subs = [{"id": i, "channelId": cid} for i, (cid, c) in enumerate(channels.items())
-                if c["topic"] in want_topics]
-        topic_of = {s["id"]: channels[s["channelId"]]["topic"] for s in subs}
+            assert await take() is not None, f"not advertised within 120 s: {want_topics}, {channels}"
+        subs += [{"id": i, "channelId": cid} for i, (cid, c) in enumerate(channels.items())
+                 if c["topic"] in want_topics]
+        topic_of.update({s["id"]: channels[s["channelId"]]["topic"] for s in subs})
         await ws.write_message(json.dumps({"op": "subscribe", "subscriptions": subs}))
-        # the server forwards a topic once it has taken the subscription: the bridge says so
+        # the server forwards a topic once it has taken the subscription: the bridge says so (the lines
+        # come from a reader thread; between two looks, whatever the server sends is handled)
         while not all(any(f"subscribed to {t}\n" in line for line in printed) for t in want_topics):
-            await asyncio.sleep(0.05)  # polling a list the reader thread fills; bounded by the test's timeout
+            await take(timeout=0.05)
         await asyncio.get_running_loop().run_in_executor(None, step)
         last = round(last_step * DT * 1e9)
         while not all(got.get(t) and got[t][-1][0] == last for t in want_topics):
-            msg = await asyncio.wait_for(ws.read_message(), 120)
-            assert msg is not None, "server closed"
-            if isinstance(msg, bytes) and msg[0] == 1:  # message data: op, subscription, log time, payload
-                sub, log_time = struct.unpack_from("<IQ", msg, 1)
-                got.setdefault(topic_of[sub], []).append((log_time, msg[13:]))
+            assert await take() is not None, f"nothing forwarded within 120 s; so far {got.keys()}, {refused}"
     finally:
         ws.close()
+        reader.cancel()
     return channels, got
 
 
