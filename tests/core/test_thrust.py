@@ -217,3 +217,23 @@ def test_simulate_applies_the_schedule_as_the_solver_nodes_actuators_do(tmp_path
     assert embedded.shape[0] == 13
     np.testing.assert_allclose(embedded[:, 2], z, rtol=0, atol=1e-12)
     assert embedded[-1, 2] > 1e-4
+
+
+def test_two_engines_push_the_free_beam_with_their_thrust():
+    """Newton's second law through the follower path: on the free 6 m beam (paper III.B) an engine on each
+    half, forward (w_y of the right half, -w_y of the left one, swept by pi), makes the linear momentum grow
+    as 2 T t along the flight direction B_y, to the sub-iterations' tolerance."""
+    from strainbeam_ros.config import resolve_case_path
+
+    engines = [{"name": "right_engine", "member": "right", "s": 1.5, "thrust": 1.0, "max_thrust": 10.0},
+               {"name": "left_engine", "member": "left", "s": 1.5, "direction": [0, -1, 0], "thrust": 1.0,
+                "max_thrust": 10.0}]
+    case = load_case(resolve_case_path("free_beam_6m"),
+                     ["loads.points=[]", f"loads.thrust={yaml.safe_dump(engines, default_flow_style=True).strip()}",
+                      "transient.duration=0.1"])
+    system, _, _ = solvers.build_system(case)
+    res = solvers.simulate(case, system, record_nodes=False)
+    P, t = np.array(res.momentum), np.array(res.t)
+    np.testing.assert_allclose(P - P[0], 2.0 * t[:, None] * np.array([0.0, 1.0, 0.0]), rtol=0,
+                               atol=1e-6 * np.linalg.norm(P[-1]))
+    assert np.linalg.norm(P[-1]) == pytest.approx(0.2, rel=1e-5)  # 2 N for 0.1 s
