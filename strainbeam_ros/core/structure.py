@@ -83,15 +83,15 @@ class Assembly:
         tree, moving it by XiF_j; 1 + E + k: the station's own element, XiO_k): J of Eq. 5-6 in factored form."""
         L = self.layout
         E = L.el_ds.shape[0]
+        up = np.zeros((E, E), bool)  # up[e, j]: j is a strict ancestor of e (parents come first: one pass)
+        for e in range(E):
+            p = L.el_parent[e]
+            if p >= 0:
+                up[e] = up[p]
+                up[e, p] = True
+        g = np.where(up[L.st_el], 1 + np.arange(E), 0)
         K = L.st_el.shape[0]
-        g = np.zeros((K, E), np.int64)
-        for k in range(K):
-            e = int(L.st_el[k])
-            g[k, e] = 1 + E + k
-            p = int(L.el_parent[e])
-            while p >= 0:
-                g[k, p] = 1 + p
-                p = int(L.el_parent[p])
+        g[np.arange(K), L.st_el] = 1 + E + np.arange(K)
         return g
 
     def undeformed_frames(self) -> np.ndarray:
