@@ -1,10 +1,13 @@
 """What the DDS tests share: a domain per graph, the isolated environment, node processes.
 
 Every DDS test takes its ROS_DOMAIN_ID from `domain()`."""
+import collections
+import fcntl
 import itertools
 import os
 import subprocess
 import sys
+import tempfile
 import time
 
 from strainbeam_ros.ros import dds
@@ -14,21 +17,42 @@ from strainbeam_ros.ros import dds
 dds.apply()
 
 FIRST, COUNT = 20, 200  # domains 20..219
+HELD = 4  # domains a process keeps from the others: the ones its latest tests use
+LOCKS = os.path.join(tempfile.gettempdir(), "strainbeam_ros-domains")
 _count = itertools.count()
 _used: set[int] = set()
+_held: collections.deque = collections.deque()  # (domain, locked file descriptor), newest last
+
+
+def _reserve(d: int) -> bool:
+    """Domain d for this process alone among the test processes of this machine (an flock on a file per
+    domain, released when the process ends or has taken HELD newer ones): two suites run side by side
+    would otherwise hear each other's graphs."""
+    os.makedirs(LOCKS, exist_ok=True)
+    fd = os.open(os.path.join(LOCKS, str(d)), os.O_CREAT | os.O_RDWR, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return False
+    _held.append((d, fd))
+    while len(_held) > HELD:
+        os.close(_held.popleft()[1])
+    return True
 
 
 def domain() -> int:
-    """A ROS_DOMAIN_ID in 20..219 for one graph.  Concurrent test processes start at different places
-    (pid and clock); within a process no domain is handed out twice until all 200 have been."""
+    """A ROS_DOMAIN_ID in 20..219 for one graph that no other test process on the machine is using (see
+    _reserve; if every one is taken, any).  Concurrent test processes start at different places (pid and
+    clock); within a process no domain is handed out twice until all 200 have been."""
     if len(_used) >= COUNT:
         _used.clear()
     base = os.getpid() * 7 + int(time.time() * 1000)
-    while True:
-        d = FIRST + (base + next(_count) * 37) % COUNT
-        if d not in _used:
-            _used.add(d)
-            return d
+    free = [FIRST + (base + next(_count) * 37) % COUNT for _ in range(COUNT)]  # 37 and 200: every domain once
+    free = [d for d in free if d not in _used]
+    d = next((d for d in free if _reserve(d)), free[0])
+    _used.add(d)
+    return d
 
 
 def env(dom: int) -> dict:
