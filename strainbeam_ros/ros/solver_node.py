@@ -61,6 +61,7 @@ from ..core.aero import partitioned
 from ..core.integrators import generalized_alpha as ga
 from . import frames, messages, outputs, stopping
 from .aero_link import AeroLink
+from . import pacing
 from .pacing import Pacer
 
 # ---- parameters: every one with its default, its rule and whether it may change while running ----
@@ -85,6 +86,14 @@ def _integer(lo: int):
     def check(v):
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
             raise ValueError(f"must be an integer >= {lo}, got {v!r}")
+        return v
+    return check
+
+
+def _bounded(lo: int, hi: int):
+    def check(v):
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise ValueError(f"must be an integer from {lo} to {hi}, got {v!r}")
         return v
     return check
 
@@ -145,6 +154,9 @@ RULES = {
     "max_load_force": Rule(1e6, _number(0.0, inf=True), live=True),  # N, |force| of one load of loads/external
     "max_load_moment": Rule(1e6, _number(0.0, inf=True), live=True),  # N m, |moment| of one load
     "max_deflection_rate": Rule(100.0, _number(0.0, inf=True), live=True),  # rad/s, control_surfaces/command velocity
+    # SCHED_FIFO priority of the node's threads while it paces in real time (0: the normal scheduler);
+    # other jobs on the machine then cannot delay a step (ros/pacing.realtime_scheduling)
+    "realtime_priority": Rule(0, _bounded(0, pacing.MAX_PRIORITY)),
 }
 PARAMETERS = {name: r.default for name, r in RULES.items()}
 LIVE = [name for name, r in RULES.items() if r.live]
@@ -289,7 +301,21 @@ class SolverNode(Node):
         self.failed: str | None = None
         self.started = False
         self.pacer: Pacer | None = None  # realtime pacing (run() makes it at the first paced step)
+        self.fifo = False  # the threads run under SCHED_FIFO (realtime pace with realtime_priority > 0)
+        self.fifo_refused = False
         self.reset()
+
+    def set_fifo(self, on: bool):
+        """SCHED_FIFO while pacing in real time, the normal scheduler otherwise: a node at pace fast under
+        SCHED_FIFO would keep a core from every other job.  Refused (no privilege): one warning, once."""
+        why = pacing.realtime_scheduling(self.params["realtime_priority"] if on else 0)
+        if why is None:
+            self.fifo = on
+            if on:
+                self.get_logger().info(f"real-time pacing under SCHED_FIFO priority {self.params['realtime_priority']}")
+        elif on:
+            self.get_logger().warn(why)
+            self.fifo_refused = True  # do not ask again at every step
 
     # ---- parameters ----
 
@@ -607,6 +633,7 @@ class SolverNode(Node):
             "relative_residual": f"{self.residual:.3e}", **self._command_counts(),
             "command_timeouts": self.command_timeouts, "pace": self.params["pace"], "rate": self.params["rate"],
             "publish_every": self.params["publish_every"], "paused": self.paused,
+            "scheduler": pacing.scheduler_name(),
             "aero_mode": "none" if self.case.aero is None else self.params["aero_mode"],
             "aero_exchanges": 0 if self.link is None else self.link.exchanges,
             "aero_wait_s": "0" if self.link is None else f"{self.link.wait_s:.4f}",
@@ -693,6 +720,8 @@ def run(node: SolverNode):
         while rclpy.ok() and time.monotonic() < deadline and not (
                 node.count_publishers(topic) > 0 and node.gauge_subscribers() > 0):
             rclpy.spin_once(node, timeout_sec=0.05)
+    # the step's machine code, loaded now rather than inside the first (paced) step
+    ga.load_compiled_step(node.system, node.state, node.dt, node.alpha)
     node.publish_initial()
     node.wall_start = time.monotonic()  # the real-time factor counts from the first step, not from start-up
     # everything built so far lives as long as the node: out of the cyclic collector's way, so a full
@@ -710,6 +739,8 @@ def run(node: SolverNode):
             node.drain(spin)
             continue
         pace = p["pace"]
+        if node.fifo != (pace == "realtime" and p["realtime_priority"] > 0 and not node.fifo_refused):
+            node.set_fifo(not node.fifo)
         if node.paused or (pace == "lockstep" and p["lockstep_trigger"] == "service"):
             # spin_once returns as soon as a callback is ready: the long timeout costs no latency
             spin(0.05)

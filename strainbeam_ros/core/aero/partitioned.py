@@ -204,6 +204,7 @@ class InflowServer:
             self.trial = None
             self._history = [(req.step, req.t, pack_motion(req.motion))]
             self._lin = None
+            self._load_kernels(req)
         elif req.kind in (STEP, LINEARIZE):
             self._base(req)
             if req.kind == LINEARIZE:
@@ -213,6 +214,24 @@ class InflowServer:
             raise CouplingError(f"unknown request kind {req.kind}")
         self.last_evaluation = ev
         return StripLoads(ev.strip_forces, ev.strip_moments)
+
+    def _load_kernels(self, req):
+        """Enter the compiled trial and linearization once at start-up, on the initial state into arrays of
+        their own (nothing kept): the first paced step would otherwise wait 10-20 ms for numba to load them."""
+        from ..step import s3_aero as k3
+
+        m, b = self.model, self.committed
+        n, N = m.n_strips, m.N
+        am, af, g, _ = self.params.coefficients
+        dt = req.dt if req.dt > 0 else 1e-3  # the initial request carries no step size; only the code is wanted
+        nxt = replace(req, kind=STEP, step=b.step + 1, t=req.t + dt, dt=dt)
+        inflow_trial(m, b, nxt, self.params)
+        p0 = np.ascontiguousarray(pack_motion(req.motion), float)
+        k3.inflow_linearization(m.kernel_arrays, m.kernel_inputs(nxt.t, req.deflections, req.wind), p0,
+                                b.lam.reshape(n, N), b.lam_dot.reshape(n, N), b.a.reshape(n, N),
+                                np.array([dt, g, af, am]), float(nxt.t), np.ascontiguousarray(req.C_BG, float),
+                                FD_STEP, np.empty((n, LOAD_WIDTH)), np.empty((n, LOAD_WIDTH, MOTION_WIDTH)),
+                                np.empty((n, N)), np.empty((n, N)), np.empty((n, N)))
 
     def _base(self, req):
         """The committed state a trial of `req.step` advances from."""

@@ -250,6 +250,34 @@ def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams,
     return new, StepInfo(iterations=int(it), residual=float(res), evaluation=ev)
 
 
+def load_compiled_step(system, s: State, dt: float, params: AlphaParams) -> bool:
+    """Load (from numba's cache, or compile) the machine code `step` will enter from state s, without
+    advancing: the kernel is entered with no sub-iteration allowed and a tangent of its own, so it returns
+    at once and touches nothing.  A paced run calls this before its first step, which would otherwise wait
+    0.1-0.6 s for the code to load (and miss the deadlines of the steps after it).  False when this system
+    does not step in compiled code."""
+    from ..system import step_inputs_arrays
+
+    t1 = s.t + dt
+    if type(system) is BeamSystem and not (system.aero is not None and system.n_body):
+        L, Sy, _, Ae = system._arrays
+        W, SA = system.workspace, system.strip_workspace
+        X, AI = step_inputs_arrays(system, t1, None), system.aero_inputs(t1, None)
+        motion = np.empty((0, 24))
+    elif _compiled_partition(system):
+        base, model = system.structure, system.model
+        L, Sy, _, _ = base._arrays
+        W, Ae, SA = base.workspace, model.kernel_arrays, model.strip_workspace
+        X = step_inputs_arrays(base, t1, None)
+        AI = model.kernel_inputs(t1, None, None)._replace(lin_active=True)
+        motion = np.empty((Ae.n_strips, 24))
+    else:
+        return False
+    _kernel_step(L, Sy, X, W, Ae, AI, SA, s, dt, replace(params, max_iterations=0),
+                 _CompiledTangent(system.nq + system.nu), 0.0, motion)
+    return True
+
+
 def _compiled_partition(system) -> bool:
     """A partitioned system whose loads come linearized (aero.partitioned's linearized schemes) steps in
     compiled code on them; the exact scheme (an exchange per sub-iterate) keeps the loop above."""
