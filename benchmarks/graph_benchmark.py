@@ -45,7 +45,7 @@ def _spawn(env, module, *params):
     return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
-def _graph(domain, duration, case="hale_wing_aero", controller=False, record_dir=None, extra=()):
+def _graph(domain, duration, case="hale_wing_aero", controller=False, record_dir=None, extra=(), aero_extra=()):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseArray
@@ -76,7 +76,7 @@ def _graph(domain, duration, case="hale_wing_aero", controller=False, record_dir
                                      lambda m: cmd_at.setdefault(ns(m), time.perf_counter()), qos)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        procs.append(_spawn(env, "aero_node", f"case:={case}"))
+        procs.append(_spawn(env, "aero_node", f"case:={case}", *aero_extra))
         params = [f"case:={case}", f"duration:={duration}", "wait_for_subscribers:=1", *extra]
         if record_dir is not None:
             procs.append(_spawn(env, "recorder_node", f"output:={record_dir}",
@@ -137,6 +137,12 @@ def main():
     ap.add_argument("--coupling", default="predicted", choices=["predicted", "linearized", "exact"])
     ap.add_argument("--realtime-duration", type=float, default=100.0)
     ap.add_argument("--realtime-rate", type=float, default=1.0)
+    ap.add_argument("--realtime-priority", type=int, default=0,
+                    help="SCHED_FIFO priority of the solver and aero node in the realtime section (0: normal)")
+    ap.add_argument("--aero-mode", default="node", choices=["node", "embedded"],
+                    help="realtime section: the inflow in the aero node (default) or in the solver's process")
+    ap.add_argument("--burners", type=int, default=0,
+                    help="CPU-bound processes to run beside the realtime section (a loaded machine)")
     ap.add_argument("--only", default="fast,record,latency,realtime",
                     help="comma-separated sections: fast, record, latency, realtime")
     a = ap.parse_args()
@@ -196,9 +202,22 @@ def main():
               f"{statistics.median(x['turnaround_ms'] for x in lat):.2f} ms wall; command -> pose of the step it "
               f"drives {statistics.median(x['effect_ms'] for x in lat):.2f} ms wall; 1 step (10 ms) of sim time")
     if "realtime" in only:
-        g = _graph(domain + 30, a.realtime_duration,
-                   extra=coupling + ["pace:=realtime", f"rate:={float(a.realtime_rate)}"])["kv"]
-        print(f"  pace realtime, rate {a.realtime_rate:g}, {a.realtime_duration:g} s ({g.get('paced_steps')} steps): release jitter "
+        fifo = [f"realtime_priority:={a.realtime_priority}"] if a.realtime_priority else []
+        # normal-priority jobs, whatever this process runs under
+        burners = [subprocess.Popen([sys.executable, "-c", "while True: pass"],
+                                    preexec_fn=lambda: os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0)))
+                   for _ in range(a.burners)]
+        try:
+            g = _graph(domain + 30, a.realtime_duration,
+                       extra=coupling + ["pace:=realtime", f"rate:={float(a.realtime_rate)}", f"aero_mode:={a.aero_mode}"] + fifo,
+                       aero_extra=fifo)["kv"]
+        finally:
+            for b in burners:
+                b.kill()
+                b.wait()
+        print(f"  pace realtime, rate {a.realtime_rate:g}, {a.realtime_duration:g} s, SCHED_FIFO priority "
+              f"{a.realtime_priority or 'off'}, aero {a.aero_mode}, {a.burners} CPU burners beside it, load average {os.getloadavg()[0]:.2f} "
+              f"({g.get('paced_steps')} steps): release jitter "
               f"p50 {g.get('release_jitter_p50_ms')} ms, p99 {g.get('release_jitter_p99_ms')} ms, "
               f"max {g.get('release_jitter_max_ms')} ms; missed deadlines {g.get('missed_deadlines')}; "
               f"real-time factor {float(g['real_time_factor']):.4f}; wall time per step (release to published) "

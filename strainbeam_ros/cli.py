@@ -187,9 +187,22 @@ def _add_launch(sub):
                     help="serve every topic of the run to Foxglove on ws://127.0.0.1:PORT (default 8765)")
     sp.add_argument("--frame-names", choices=("world", "rep105"), default="world",
                     help="frame ids of G and B: world, body (default) or REP-105's odom, base_link")
+    sp.add_argument("--realtime-priority", type=_fifo_priority, default=0, metavar="N",
+                    help="with --pace realtime: run the solver and aero node under SCHED_FIFO priority N "
+                         "(1-98; needs root or CAP_SYS_NICE), so that other jobs cannot delay a step")
     sp.add_argument("--progress", type=_nonnegative_float, default=None, metavar="S",
                     help="a progress line every S s of wall time (default: live on a terminal, every 10 s "
                          "otherwise; 0: none)")
+
+
+def _fifo_priority(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if not 1 <= v <= 98:
+        raise argparse.ArgumentTypeError(f"expected a SCHED_FIFO priority from 1 to 98, got {text!r}")
+    return v
 
 
 def _namespace(text: str) -> str:
@@ -656,11 +669,14 @@ def cmd_flutter(args) -> int:
 def cmd_launch(args) -> int:
     from .ros.launcher import launch
 
+    if args.realtime_priority and args.pace != "realtime":
+        return _error(f"launch: --realtime-priority applies to --pace realtime only (got --pace {args.pace})", EXIT_CONFIG)
     path, case = _load(args)  # validate the case (one clear line) before starting any process
     return launch(str(path), pace=args.pace, duration=args.duration or 0.0, overrides=args.overrides,
                   rate=args.rate, aero=args.aero, controller=args.controller, record=args.record, viz=args.viz,
                   namespace=args.namespace, network=args.network, foxglove=args.foxglove,
-                  progress_every=args.progress, frame_names=args.frame_names)
+                  progress_every=args.progress, frame_names=args.frame_names,
+                  realtime_priority=args.realtime_priority)
 
 
 def cmd_schema(args) -> int:

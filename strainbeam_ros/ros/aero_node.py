@@ -29,13 +29,14 @@ from ..core import structure as stc
 from ..core.aero import partitioned as pt
 from ..core.aero.strips import AeroModel
 from ..core.integrators import generalized_alpha as ga
-from . import frames, messages, outputs, stopping
+from . import frames, messages, outputs, pacing, stopping
 
 PARAMETERS = {
     "case": "hale_wing_aero",
     "overrides": [""],
     "frame_prefix": "",
     "frame_names": "world",  # as the solver's: world/body, or rep105 (odom/base_link)
+    "realtime_priority": 0,  # SCHED_FIFO priority of its threads (0: the normal scheduler), as the solver's
 }
 
 # the protocol is lock-step: nothing may be dropped, and a reply is matched by sequence
@@ -84,6 +85,16 @@ class AeroNode(Node):
             self.create_subscription(Vector3Stamped, "wind/command", self._on_wind, 10)
         self.answered = 0
         self._published_step = None
+        # the solver waits for this node's answer inside every step: under real-time pacing both must run
+        # ahead of other jobs (the launcher passes the priority only with --pace realtime)
+        prio = p["realtime_priority"]
+        if isinstance(prio, bool) or not isinstance(prio, int) or not 0 <= prio <= pacing.MAX_PRIORITY:
+            raise ConfigError(f"parameter realtime_priority: must be an integer from 0 to {pacing.MAX_PRIORITY}, "
+                              f"got {prio!r}")
+        if prio:
+            why = pacing.realtime_scheduling(prio)
+            if why is not None:
+                self.get_logger().warn(why)
 
     def _on_wind(self, msg):
         try:

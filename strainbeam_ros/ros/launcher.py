@@ -175,7 +175,8 @@ def stop(procs, grace: float = 10.0) -> None:
 def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), rate: float = 1.0,
            out=sys.stdout, aero: str = "node", controller: bool = False, record: str | None = None,
            viz: bool = False, extra_nodes=(), namespace: str | None = None, network: bool = False,
-           foxglove: int | None = None, progress_every: float | None = None, frame_names: str = "world") -> int:
+           foxglove: int | None = None, progress_every: float | None = None, frame_names: str = "world",
+           realtime_priority: int = 0) -> int:
     """Start the nodes of a case; `extra_nodes` are (name, module, params) started as well."""
     ns = _normalize_ns(namespace)
     if network:  # the normal interfaces, for the nodes and for our own probe
@@ -207,8 +208,11 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
     if controller:
         params["lockstep_trigger"] = "command"
         nodes.append(("controller", "strainbeam_ros.ros.controller_node", {}))
+    # the real-time loop's two processes (the solver, and the aero node it waits for inside a step)
+    fifo = {"realtime_priority": int(realtime_priority)} if realtime_priority and pace == "realtime" else {}
+    params.update(fifo)
     if aero == "node" and _has_aero(case, overrides):
-        nodes.append(("aero_node", "strainbeam_ros.ros.aero_node", {**common, **names}))
+        nodes.append(("aero_node", "strainbeam_ros.ros.aero_node", {**common, **names, **fifo}))
     nodes.extend(extra_nodes)
     nodes.append(("solver_node", "strainbeam_ros.ros.solver_node", params))
     names = [n for n, _, _ in nodes]

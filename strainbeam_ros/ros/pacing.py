@@ -9,6 +9,9 @@ next step is due, W(t_{k+2}) (the graph fell a step behind).  Jitter is kept in 
 """
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import os
 import time
 
 import numpy as np
@@ -16,6 +19,54 @@ import numpy as np
 BIN_S = 1e-5
 N_BINS = 10_000
 SPIN_MARGIN_S = 0.002  # wake from spinning this long before a step is due, then sleep to it
+# SCHED_FIFO priorities a node may ask for: 99 is left to the kernel's own watchdog threads
+MAX_PRIORITY = 98
+_MCL_CURRENT, _MCL_FUTURE = 1, 2
+
+
+def _threads() -> list[int]:
+    try:
+        return [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        return [0]
+
+
+def realtime_scheduling(priority: int) -> str | None:
+    """Run every thread of this process (rclpy's and the DDS library's; threads made later inherit it)
+    under SCHED_FIFO at `priority`, and lock its memory, so that other jobs on the machine cannot delay
+    a paced step: what ros2_control's realtime_tools does for a controller manager.  priority 0 puts the
+    threads back under the normal policy (SCHED_OTHER) and unlocks memory.  Returns None, or the one
+    reason it could not (no CAP_SYS_NICE: not root and no rtprio limit); the process goes on unchanged."""
+    if not 0 <= priority <= MAX_PRIORITY:
+        raise ValueError(f"realtime priority must be 0 (off) to {MAX_PRIORITY}, got {priority}")
+    if not hasattr(os, "sched_setscheduler"):
+        return "this system has no SCHED_FIFO"
+    policy = os.SCHED_FIFO if priority else os.SCHED_OTHER
+    param = os.sched_param(priority)
+    for tid in _threads():
+        try:
+            os.sched_setscheduler(tid, policy, param)
+        except ProcessLookupError:  # a thread that ended meanwhile
+            continue
+        except PermissionError:
+            return (f"SCHED_FIFO priority {priority} not permitted (needs root, CAP_SYS_NICE or an rtprio "
+                    f"limit in /etc/security/limits.conf): running under the normal scheduler")
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    # paging in a step's memory after a stall elsewhere would be a stall of its own; not fatal if refused
+    if priority:
+        libc.mlockall(_MCL_CURRENT | _MCL_FUTURE)
+    else:
+        libc.munlockall()
+    return None
+
+
+def scheduler_name() -> str:
+    """The calling thread's policy as /diagnostics reports it: "fifo <priority>" or "other"."""
+    if not hasattr(os, "sched_getscheduler"):
+        return "other"
+    if os.sched_getscheduler(0) == os.SCHED_FIFO:
+        return f"fifo {os.sched_getparam(0).sched_priority}"
+    return "other"
 
 
 class Pacer:

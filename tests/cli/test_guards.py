@@ -263,3 +263,13 @@ def test_fifo_in_a_bag_folder_is_refused_without_blocking(repo_root, tmp_path, c
                        text=True, timeout=120)
     line = one_line(r.returncode, r.stderr, 2)
     assert line.endswith(f"{bag / 'bag_0.mcap'}: is not a regular file, not a bag file")
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--pace", "fast", "--realtime-priority", "50"], "--realtime-priority applies to --pace realtime only"),
+    (["--pace", "realtime", "--realtime-priority", "99"], "expected a SCHED_FIFO priority from 1 to 98"),
+    (["--pace", "realtime", "--realtime-priority", "x"], "expected a SCHED_FIFO priority from 1 to 98"),
+], ids=["not-realtime", "99", "text"])
+def test_realtime_priority_is_checked_before_any_process_starts(argv, says):
+    code, err, _ = main("launch", "cantilever_1m", *argv)
+    assert says in one_line(code, err, 2)
