@@ -19,6 +19,7 @@ import os
 import re
 import stat
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -839,10 +840,10 @@ class _V:
 
         aero = None
         if top.get("aero") is not None:
-            if boundary != "clamped":
-                raise self.err("aero", "aerodynamics is implemented for clamped structures only "
-                                       "(structure.boundary = clamped); free flight comes later")
             aero = self.aero(top["aero"], members)
+            if boundary == "free" and br.get("velocity") is None:
+                # in free flight the air is at rest in G: the body flies into it at aero.speed along B_y
+                body = replace(body, velocity=(0.0, aero.speed, 0.0))
 
         gauges = self.gauges(top.get("sensors"), members)
 

@@ -272,9 +272,9 @@ class WorkRecord:
 
 
 def _compiled_run(system) -> bool:
-    """A run the compiled block loop can take: the system's own aerodynamics (or none), no free flight
-    with aerodynamics, no partitioned coupling."""
-    return type(system) is BeamSystem and not (system.aero is not None and system.n_body)
+    """A run the compiled block loop can take: the system's own aerodynamics (or none), clamped or in free
+    flight; not a partitioned coupling."""
+    return type(system) is BeamSystem
 
 
 def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: float | None = None,

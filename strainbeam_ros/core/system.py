@@ -206,8 +206,6 @@ class BeamSystem:
         (step.s4_residual.iteration_matrix): M + gp C + bp K and, with aerodynamics, the apparent mass,
         the lift's z_dot damping and the structure-inflow couplings."""
         from .step.s4_residual import iteration_matrix
-        if self.n_inflow and self.n_body:
-            raise NotImplementedError("aerodynamics on a free-flying structure comes with the flight issue")
         L, Sy, _, Ae = self._arrays
         n = self.nq + self.nu
         S = np.empty((n, n))

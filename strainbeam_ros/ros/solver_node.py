@@ -232,6 +232,8 @@ class SolverNode(Node):
         self.embedded_aero = self.system.aero  # None without aero; the local strip geometry in node mode
         self.link = None
         if self.case.aero is not None and p["aero_mode"] == "node":
+            if self.case.structure.boundary == "free":
+                raise ConfigError("parameter aero_mode", "", partitioned.FREE_FLIGHT_NODE)
             self.link = AeroLink(self.context, self.get_namespace(), frames.frame_ids(p["frame_prefix"], p["frame_names"])[1],
                                  p["aero_timeout"], p["aero_startup_timeout"])
             self.system = partitioned.partition(self.system, self.link, p["aero_coupling"])

@@ -61,6 +61,10 @@ SCHEMES = ("predicted", "linearized", "exact")
 # angular velocity, angular acceleration (3 each) -- the order of strainbeam_msgs/StripMotion
 MOTION_FIELDS = (("R", 9), ("p", 3), ("v", 3), ("acc", 3), ("omega", 3), ("omega_dot", 3))
 MOTION_WIDTH = 24
+# the coupling's linearization and prediction are built on strip motions of a clamped structure (no body
+# velocity or attitude in the request): a free flyer's aerodynamics run in the solver's own process
+FREE_FLIGHT_NODE = ("a free-flying structure's aerodynamics run in the solver's process (aero_mode embedded, "
+                    "launch --aero embedded): the aero node serves clamped structures")
 LOAD_WIDTH = 6  # force, moment
 # the loads are affine in the accelerations: only the other components bound the linearization error
 NONLINEAR_COLUMNS = np.r_[0:15, 18:21]
@@ -568,7 +572,7 @@ def partition(system: BeamSystem, provider: Callable[[LoadRequest], StripLoads],
     if system.aero is None:
         raise ValueError("the system has no aerodynamic model to partition")
     if system.n_body:
-        raise NotImplementedError("aerodynamics on a free-flying structure comes with the flight issue")
+        raise ValueError(FREE_FLIGHT_NODE)
     if scheme not in SCHEMES:
         raise ValueError(f"coupling scheme must be one of {', '.join(SCHEMES)}, got {scheme!r}")
     if scheme != "exact":

@@ -124,6 +124,7 @@ class AeroModel:
         return k3.Aero(n_strips=self.n_strips, N=self.N, strip_node=self.strip_node.astype(np.int64),
                        strip_length=self.strip_length.astype(float), span_factor=self.span_factor.astype(float),
                        b=float(self.b), d=float(self.d), rho=float(self.rho), U=float(self.settings.speed),
+                       freestream=0.0 if self.asm.free else float(self.settings.speed),
                        A=np.ascontiguousarray(self.A, float), b_vec=np.ascontiguousarray(self.b_vec, float),
                        c_vec=np.ascontiguousarray(self.c_vec, float),
                        gust=np.array([g.amplitude, g.length, g.start], float), flap_mask=flap_mask, flap_T=flap_T)

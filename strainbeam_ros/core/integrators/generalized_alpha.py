@@ -127,7 +127,7 @@ def step(system: BeamSystem, s: State, dt: float, params: AlphaParams,
          inputs: dict | None = None) -> tuple[State, StepInfo]:
     """Advance one step; `inputs` (held over the step) are passed to the system's evaluation.
     A structure without aerodynamics steps in compiled code (step.s5_newton), entered once."""
-    if type(system) is BeamSystem and not (system.aero is not None and system.n_body):
+    if type(system) is BeamSystem:
         return _step_compiled(system, s, dt, params, inputs)
     if _compiled_partition(system):
         return _step_partitioned(system, s, dt, params, inputs)
@@ -259,7 +259,7 @@ def load_compiled_step(system, s: State, dt: float, params: AlphaParams) -> bool
     from ..system import step_inputs_arrays
 
     t1 = s.t + dt
-    if type(system) is BeamSystem and not (system.aero is not None and system.n_body):
+    if type(system) is BeamSystem:
         L, Sy, _, Ae = system._arrays
         W, SA = system.workspace, system.strip_workspace
         X, AI = step_inputs_arrays(system, t1, None), system.aero_inputs(t1, None)

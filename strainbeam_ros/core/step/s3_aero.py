@@ -24,7 +24,9 @@ Aero = namedtuple("Aero", [
     "strip_node",    # (ns,) int: the strip's mid node (its element's nodes are strip_node -1, 0, +1)
     "strip_length",  # (ns,) element length
     "span_factor",   # (ns,) finite-span factor (1 without tip loss)
-    "b", "d", "rho", "U",
+    "b", "d", "rho", "U",   # U: the flight speed, the gust's and the turbulence's convection speed
+    "freestream",    # air speed past G along -G_y: U for a clamped wing; 0 in free flight, where the body's
+                     # own velocity (beta, Eq. 17) makes the relative wind
     "A", "b_vec", "c_vec",              # Peters matrices (peters.inflow_matrices)
     "gust",          # (3,) amplitude, length, start of the 1-cosine gust
     "flap_mask",     # (nf, ns) bool
@@ -132,7 +134,7 @@ def _air(Ae, AI, C_BG):
     fr = np.empty(3)
     up = np.empty(3)
     for i in range(3):
-        fr[i] = C_BG[i, 0] * AI.wind[0] + C_BG[i, 1] * (AI.wind[1] - Ae.U) + C_BG[i, 2] * AI.wind[2]
+        fr[i] = C_BG[i, 0] * AI.wind[0] + C_BG[i, 1] * (AI.wind[1] - Ae.freestream) + C_BG[i, 2] * AI.wind[2]
         up[i] = C_BG[i, 2]
     return fr, up
 
@@ -504,7 +506,7 @@ def linear_loads(Ae, S, G, h_acc, lam_dot, F, M, r):
 def no_aero() -> Aero:
     """A model without strips, so structures without aerodynamics run the same compiled step."""
     return Aero(n_strips=0, N=1, strip_node=np.zeros(0, np.int64), strip_length=np.zeros(0), span_factor=np.zeros(0),
-                b=1.0, d=0.0, rho=0.0, U=0.0, A=np.zeros((1, 1)), b_vec=np.zeros(1), c_vec=np.zeros(1),
+                b=1.0, d=0.0, rho=0.0, U=0.0, freestream=0.0, A=np.zeros((1, 1)), b_vec=np.zeros(1), c_vec=np.zeros(1),
                 gust=np.zeros(3), flap_mask=np.zeros((0, 0), np.bool_), flap_T=np.zeros((0, 7)))
 
 
