@@ -191,7 +191,7 @@ THRUST_TIME_KINDS = ("constant", "step", "ramp")  # a thrust schedule goes from 
 SYMMETRIES = ("any", "symmetric", "antisymmetric")
 ABOUTS = ("undeformed", "deformed")
 TANGENTS = ("full", "constant")
-INITIALS = ("rest", "static")
+INITIALS = ("rest", "static", "trim")
 DIRECTIONS = ("axial", "+45", "-45")
 GAUGE_NAME = r"^[A-Za-z][A-Za-z0-9_]*$"
 
@@ -297,6 +297,9 @@ SCHEMA: Block = Block({
         "speed": POS, "density": POS, "altitude": Leaf(type="number", minimum=0, maximum=32000), "chord": POS,
         "reference_axis": Leaf(type="number", minimum=0, maximum=1),
         "members": Leaf(type="array", items={"type": "string"}),
+        # lifting members of another chord or reference axis than the aircraft's (a tail beside the wing)
+        "planform": Items(Block({"member": STR, "chord": POS, "reference_axis": Leaf(type="number", minimum=0, maximum=1)},
+                                required=("member",))),
         "inflow_states": Leaf(type="integer", minimum=1, maximum=10),
         "control_surfaces": Items(Block({
             "name": STR, "member": STR, "s_start": STATION, "s_end": STATION,
@@ -307,6 +310,7 @@ SCHEMA: Block = Block({
         "turbulence": Block({"sigma": NONNEG, "length_scale": POS, "seed": INT0, "sample_dt": POS}),
         "tip_loss": BOOL,
         "wind_input": BOOL,
+        "drag": BOOL,
     }, required=("speed", "chord")),
 }, required=("name", "structure"))
 
@@ -1110,6 +1114,17 @@ class _V:
         lifting = []
         for i, v in enumerate(self.list_of(raw.get("members"), "aero.members") or names):
             lifting.append(self.member_ref(v, f"aero.members.{i}", members))
+        planform = []
+        for i, pr in enumerate(self.list_of(raw.get("planform"), "aero.planform")):
+            k = f"aero.planform.{i}"
+            pr = self.mapping(pr, k, SCHEMA["aero"]["planform"].sub)
+            mi = self.member_ref(pr.get("member"), f"{k}.member", members)
+            if mi not in lifting:
+                raise self.err(f"{k}.member", f"member {members[mi].name!r} is not a lifting member (aero.members)")
+            if any(m == mi for m, _, _ in planform):
+                raise self.err(f"{k}.member", f"member {members[mi].name!r} is already in aero.planform")
+            planform.append((mi, self.number(pr.get("chord"), f"{k}.chord", chord, positive=True),
+                             self.number(pr.get("reference_axis"), f"{k}.reference_axis", ref, lo=0.0, hi=1.0)))
         N = self.integer(raw.get("inflow_states"), "aero.inflow_states", 6, minimum=1)
         if N > 10:
             raise self.err("aero.inflow_states", f"must be <= 10 (the Peters matrices are ill-conditioned above), got {N}")
@@ -1148,7 +1163,8 @@ class _V:
         return Aero(speed=speed, density=rho, chord=chord, reference_axis=ref, members=tuple(lifting),
                     inflow_states=N, control_surfaces=tuple(surfaces), gust=gust, turbulence=turb,
                     tip_loss=self.boolean(raw.get("tip_loss"), "aero.tip_loss", False),
-                    wind_input=self.boolean(raw.get("wind_input"), "aero.wind_input", False))
+                    wind_input=self.boolean(raw.get("wind_input"), "aero.wind_input", False),
+                    planform=tuple(planform), drag=self.boolean(raw.get("drag"), "aero.drag", True))
 
 
 def _join(key: str, sub) -> str:

@@ -261,6 +261,16 @@ class Aero:
     # finite-span correction of each strip's loads, F = (2/pi) acos(exp(-(pi/2)(L - s)/b)), off by default
     tip_loss: bool = False
     wind_input: bool = False  # accept a uniform wind (m/s, in G) as a run-time input ("wind" in inputs)
+    # lifting members whose section differs from (chord, reference_axis): (member index, chord m, reference axis)
+    planform: tuple[tuple[int, float, float], ...] = ()
+    # Eq. 13's drag-direction force d_mc (Eq. 16 along the motion): off to compare with models without it
+    drag: bool = True
+
+    def chord_of(self, member: int) -> float:
+        return next((c for m, c, _ in self.planform if m == member), self.chord)
+
+    def reference_axis_of(self, member: int) -> float:
+        return next((a for m, _, a in self.planform if m == member), self.reference_axis)
 
 
 @dataclass(frozen=True)

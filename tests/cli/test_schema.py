@@ -249,6 +249,7 @@ def _full_tree() -> dict:
     tree["modal"] = {"count": 4}
     tree["body"] = {}
     tree["outputs"] = {"tip_member": "wing"}
+    tree["aero"]["planform"] = [{"member": "wing", "chord": 1.0, "reference_axis": 0.5}]
     tree["structure"]["point_masses"] = [{"name": "pod", "member": "wing", "s": "tip", "mass": 2.0,
                                           "offset": [0.0, 0.1, 0.0], "inertia": [0.02, 0.01, 0.01]}]
     return tree

@@ -82,8 +82,11 @@ class AeroModel:
         self.n_strips = len(nodes)
         self.N = aero.inflow_states
         self.A, self.b_vec, self.c_vec, _ = peters.inflow_matrices(self.N)
-        self.b = 0.5 * aero.chord  # semichord
-        self.d = (aero.reference_axis - 0.5) * aero.chord  # midchord in front of the reference axis
+        # per strip: the semichord and the midchord's distance in front of the reference axis (aero.planform)
+        chord = np.array([aero.chord_of(m) for m in self.strip_member], float).reshape(-1)
+        axis = np.array([aero.reference_axis_of(m) for m in self.strip_member], float).reshape(-1)
+        self.b = 0.5 * chord
+        self.d = (axis - 0.5) * chord
         self.rho = aero.density
         # lumping of a per-length strip load onto the element's nodes (linear h between 3 nodes)
         # finite-span correction (optional): Prandtl-type factor that vanishes at the member's tip
@@ -123,7 +126,8 @@ class AeroModel:
         g = self.settings.gust
         return k3.Aero(n_strips=self.n_strips, N=self.N, strip_node=self.strip_node.astype(np.int64),
                        strip_length=self.strip_length.astype(float), span_factor=self.span_factor.astype(float),
-                       b=float(self.b), d=float(self.d), rho=float(self.rho), U=float(self.settings.speed),
+                       b=self.b.astype(float), d=self.d.astype(float),
+                       drag=1.0 if self.settings.drag else 0.0, rho=float(self.rho), U=float(self.settings.speed),
                        freestream=0.0 if self.asm.free else float(self.settings.speed),
                        A=np.ascontiguousarray(self.A, float), b_vec=np.ascontiguousarray(self.b_vec, float),
                        c_vec=np.ascontiguousarray(self.c_vec, float),
@@ -212,7 +216,7 @@ class AeroModel:
         n, N = self.n_strips, self.N
         S = np.zeros((n * N, n * N))
         for j in range(n):
-            S[j * N:(j + 1) * N, j * N:(j + 1) * N] = self.A + gp * (aev.ydot[j] / self.b) * np.eye(N)
+            S[j * N:(j + 1) * N, j * N:(j + 1) * N] = self.A + gp * (aev.ydot[j] / self.b[j]) * np.eye(N)
         return S
 
 
@@ -236,7 +240,8 @@ def tangent_blocks(model: AeroModel, aev: AeroEvaluation, k: stc.Kinematics, T, 
     (structure <- inflow, through lambda = lambda_n + gp lambda_dot) and the w_dot coupling
     (inflow <- structure).  Returns (S_qq, S_ql, S_lq)."""
     Jp_i, Jt_i, P, Th = _strip_jacobians(model, k, T)
-    b, d, rho = model.b, model.d, model.rho
+    rho = model.rho
+    b, d = model.b[:, None], model.d[:, None]  # per strip, against the (n_strips, nq) rows below
     prb2 = np.pi * rho * b * b
     # strip accelerations per unit q_ddot: z_ddot = w_z . J_p, alpha_ddot = w_x . J_theta
     dz = np.einsum("ki,kin->kn", aev.w_z, Jp_i)
@@ -252,8 +257,8 @@ def tangent_blocks(model: AeroModel, aev: AeroEvaluation, k: stc.Kinematics, T, 
     S_qq = -(np.einsum("kin,kim->nm", P, Fq) + np.einsum("kin,kim->nm", Th, Mq))
     # lambda_0 coupling: d(lift)/d(lambda_j) = -2 pi rho b y_dot b_j / 2, d(m_mc)/d(lambda_j) = -prb2 y_dot b_j / 2
     half_b = 0.5 * model.b_vec
-    lift_l = -2.0 * np.pi * rho * b * aev.ydot  # per unit lambda_0
-    mom_l = -prb2 * aev.ydot + d * lift_l
+    lift_l = -2.0 * np.pi * rho * b[:, 0] * aev.ydot  # per unit lambda_0
+    mom_l = -prb2[:, 0] * aev.ydot + d[:, 0] * lift_l
     gen_l = np.einsum("kin,ki->kn", P, aev.a1_z) * lift_l[:, None] + np.einsum("kin,ki->kn", Th, aev.w_x) * mom_l[:, None]
     nq = gen_l.shape[1]
     S_ql = -gp * (gen_l[:, :, None] * half_b[None, None, :]).transpose(1, 0, 2).reshape(nq, -1)

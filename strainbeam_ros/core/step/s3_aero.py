@@ -24,7 +24,9 @@ Aero = namedtuple("Aero", [
     "strip_node",    # (ns,) int: the strip's mid node (its element's nodes are strip_node -1, 0, +1)
     "strip_length",  # (ns,) element length
     "span_factor",   # (ns,) finite-span factor (1 without tip loss)
-    "b", "d", "rho", "U",   # U: the flight speed, the gust's and the turbulence's convection speed
+    "b", "d",        # (ns,) the strip's semichord and its midchord's distance in front of the reference axis
+    "drag",          # 1.0: Eq. 13's d_mc acts (along the motion, Eq. 16); 0.0: left out (aero.drag: false)
+    "rho", "U",      # U: the flight speed, the gust's and the turbulence's convection speed
     "freestream",    # air speed past G along -G_y: U for a clamped wing; 0 in free flight, where the body's
                      # own velocity (beta, Eq. 17) makes the relative wind
     "A", "b_vec", "c_vec",              # Peters matrices (peters.inflow_matrices)
@@ -140,10 +142,10 @@ def _air(Ae, AI, C_BG):
 
 
 @njit(cache=True)
-def _section(Ae, AI, R, p, v, om, acc, omd, t, fr, up):
-    """The section's motion relative to the air at (R, p, v, om, acc, omd): (y_dot, z_dot, alpha_dot, z_ddot,
+def _section(Ae, AI, j, R, p, v, om, acc, omd, t, fr, up):
+    """Strip j's motion relative to the air at (R, p, v, om, acc, omd): (y_dot, z_dot, alpha_dot, z_ddot,
     alpha_ddot, w_dot), w_dot of Eq. 14 with the gust's and the turbulence's rates."""
-    b, d, U = Ae.b, Ae.d, Ae.U
+    b, d, U = Ae.b[j], Ae.d[j], Ae.U
     g_amp, g_len, g_start = Ae.gust[0], Ae.gust[1], Ae.gust[2]
     Va0, Va1, Va2 = fr[0], fr[1], fr[2]
     Vd0 = Vd1 = Vd2 = 0.0
@@ -186,17 +188,17 @@ def _section(Ae, AI, R, p, v, om, acc, omd, t, fr, up):
 
 
 @njit(cache=True)
-def _inflow_rows(Ae, kin, lam_j, rl):
-    """rl (N,) = Eq. 14 without A lambda_dot: (y_dot / b) lambda - c w_dot."""
+def _inflow_rows(Ae, j, kin, lam_j, rl):
+    """rl (N,) = Eq. 14 of strip j without A lambda_dot: (y_dot / b) lambda - c w_dot."""
     for n in range(Ae.N):
-        rl[n] = (kin[0] / Ae.b) * lam_j[n] - kin[5] * Ae.c_vec[n]
+        rl[n] = (kin[0] / Ae.b[j]) * lam_j[n] - kin[5] * Ae.c_vec[n]
 
 
 @njit(cache=True)
 def _section_loads(Ae, AI, j, R, kin, lam_j, F, M, info, a1y, a1z):
     """Eq. 13-16 of strip j for its relative motion kin (_section) and inflow lam_j (N,): per-length F, M (3,)
     in B; info = (y_dot, z_dot, alpha, lambda_0, lift)."""
-    b, d, rho = Ae.b, Ae.d, Ae.rho
+    b, d, rho = Ae.b[j], Ae.d[j], Ae.rho
     yd, zd, ad, zdd, add = kin[0], kin[1], kin[2], kin[3], kin[4]
     l0 = 0.0
     for n in range(Ae.N):
@@ -222,7 +224,7 @@ def _section_loads(Ae, AI, j, R, kin, lam_j, F, M, info, a1y, a1z):
         a1y[i] = cp * wy + sp * wz
         a1z[i] = -sp * wy + cp * wz
         # Eq. 16: {0, d_ra, l_ra} and {m_ra, 0, 0} in a1
-        F[i] = sf * l_ra * a1z[i] + sf * d_mc * a1y[i]
+        F[i] = sf * l_ra * a1z[i] + sf * Ae.drag * d_mc * a1y[i]
         M[i] = sf * m_ra * R[i, 0]
     info[0] = yd
     info[1] = zd
@@ -235,9 +237,9 @@ def _section_loads(Ae, AI, j, R, kin, lam_j, F, M, info, a1y, a1z):
 def _strip(Ae, AI, j, R, p, v, om, acc, omd, lam_j, t, fr, up, F, M, rl, info, a1y, a1z):
     """Eq. 13-16 and Eq. 14 (without A lambda_dot) of strip j at motion (R, p, v, om, acc, omd) and inflow
     lam_j (N,): per-length F, M (3,) in B, rl (N,); info = (y_dot, z_dot, alpha, lambda_0, lift)."""
-    kin = _section(Ae, AI, R, p, v, om, acc, omd, t, fr, up)
+    kin = _section(Ae, AI, j, R, p, v, om, acc, omd, t, fr, up)
     _section_loads(Ae, AI, j, R, kin, lam_j, F, M, info, a1y, a1z)
-    _inflow_rows(Ae, kin, lam_j, rl)
+    _inflow_rows(Ae, j, kin, lam_j, rl)
 
 
 @njit(cache=True)
@@ -365,9 +367,9 @@ def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, L, 
         omd[i] = m[_MWD + i]
     for n in range(N):
         lam[n] = lam_b[n] + h * (1.0 - g) * a_b[n] + h * g * (af * lamd_b[n] - am * a_b[n]) / (1.0 - am)
-    kin = _section(Ae, AI, R, p, v, om, acc, omd, t, fr, up)  # the motion is the same for both lambdas
-    _inflow_rows(Ae, kin, lam, rl)
-    yb = gp * kin[0] / Ae.b
+    kin = _section(Ae, AI, j, R, p, v, om, acc, omd, t, fr, up)  # the motion is the same for both lambdas
+    _inflow_rows(Ae, j, kin, lam, rl)
+    yb = gp * kin[0] / Ae.b[j]
     for n in range(N):
         for c in range(N):
             Sw[n, c] = Ae.A[n, c]
@@ -474,12 +476,13 @@ def lump(strip_node, strip_length, f, out):
 def linear_loads(Ae, S, G, h_acc, lam_dot, F, M, r):
     """The terms linear in the accelerations x: apparent mass of Eq. 13 (nodal F, M accumulated, (Nn,3))
     for h accelerations h_acc (Nn,4,3), and r (ns,N) = A lambda_dot - c w_dot(x) of Eq. 14."""
-    b, d, rho = Ae.b, Ae.d, Ae.rho
-    prb2 = np.pi * rho * b * b
+    rho = Ae.rho
     omd = np.empty(3)
     fs = np.empty((Ae.n_strips, 3))
     ms = np.empty((Ae.n_strips, 3))
     for j in range(Ae.n_strips):
+        b, d = Ae.b[j], Ae.d[j]
+        prb2 = np.pi * rho * b * b
         k = Ae.strip_node[j]
         angular_rate(G[k, 0:3, 0:3], h_acc[k, 1:4], omd)
         zdd = 0.0
@@ -506,7 +509,7 @@ def linear_loads(Ae, S, G, h_acc, lam_dot, F, M, r):
 def no_aero() -> Aero:
     """A model without strips, so structures without aerodynamics run the same compiled step."""
     return Aero(n_strips=0, N=1, strip_node=np.zeros(0, np.int64), strip_length=np.zeros(0), span_factor=np.zeros(0),
-                b=1.0, d=0.0, rho=0.0, U=0.0, freestream=0.0, A=np.zeros((1, 1)), b_vec=np.zeros(1), c_vec=np.zeros(1),
+                b=np.zeros(0), d=np.zeros(0), drag=1.0, rho=0.0, U=0.0, freestream=0.0, A=np.zeros((1, 1)), b_vec=np.zeros(1), c_vec=np.zeros(1),
                 gust=np.zeros(3), flap_mask=np.zeros((0, 0), np.bool_), flap_T=np.zeros((0, 7)))
 
 

@@ -347,7 +347,7 @@ def iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t, C_BG, out):
     Nn = L.n_nodes
     e = np.zeros(n)
     col = np.empty(n)
-    b, d, rho = Ae.b, Ae.d, Ae.rho
+    rho = Ae.rho
     D = np.zeros((Ae.n_strips, 6 + Ae.N, 12))
     if Ae.n_strips and AI.lin_active:
         # the linearized loads' own derivatives: rotation theta moves R by theta^ R (row-major columns)
@@ -420,9 +420,10 @@ def iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t, C_BG, out):
             out[i, j] += gp * Sy.C_q[i, j] + bp * Sy.K_q[i, j]
     if Ae.n_strips and not AI.lin_active:
         N = Ae.N
-        prb2 = np.pi * rho * b * b
         for s in range(Ae.n_strips):
             # loads per unit lambda_0 (through lambda = lambda_pred + g' lambda_dot), lambda_0 = 1/2 b^T lambda
+            b, d = Ae.b[s], Ae.d[s]
+            prb2 = np.pi * rho * b * b
             k = Ae.strip_node[s]
             lift_l = -2.0 * np.pi * rho * b * SA.ydot[s] * Ae.span_factor[s]
             mom_l = -prb2 * SA.ydot[s] * Ae.span_factor[s] + d * lift_l
