@@ -67,3 +67,21 @@ def test_planform_names_a_lifting_member_once(tmp_path):
     lifting = CASE.replace("  chord: 1.0\n", "  chord: 1.0\n  members: [wide]\n")
     with pytest.raises(ConfigError, match=r"aero\.planform\.0\.member: member 'narrow' is not a lifting member"):
         _case(tmp_path, lifting)
+
+
+@pytest.mark.parametrize("drag", [True, False])
+def test_steady_force_is_normal_to_the_chord_with_drag_and_to_the_wind_without(tmp_path, drag):
+    # Eq. 13's steady d_mc = -2 pi rho b z_dot^2 along the motion adds to the lift a force L tan(a): the
+    # resultant is the flat plate's normal force, along the section's w_z; aero.drag: false leaves the lift
+    case = _case(tmp_path, CASE.replace("  chord: 1.0\n", f"  chord: 1.0\n  drag: {str(drag).lower()}\n"))
+    system, _, _ = solvers.build_system(case)
+    ev = system.evaluate(np.zeros(system.nq), np.zeros(system.nq), np.zeros(system.nu), Pose(), 0.0,
+                         with_mass=False, dynamic=False)
+    F = ev.aero.strip_forces
+    wind = np.array([0.0, -1.0, 0.0])  # the air along -B_y
+    along_wind = F @ wind
+    if drag:
+        np.testing.assert_allclose(np.einsum("ki,ki->k", F, ev.aero.w_y), 0.0, atol=1e-12 * np.abs(F).max())
+        np.testing.assert_allclose(along_wind, ev.aero.lift * np.tan(ALPHA), rtol=1e-12)
+    else:
+        np.testing.assert_allclose(along_wind, 0.0, atol=1e-12 * np.abs(F).max())
