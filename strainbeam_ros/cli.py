@@ -486,6 +486,12 @@ def cmd_simulate(args) -> int:
         BagWriteError = _NoBag
 
     path, case = _load(args)
+    if case.transient.initial == "trim":
+        from .core.trim import TrimSetupError, flying_case
+        try:
+            case = flying_case(case)  # its elevator and engines at the trim's values
+        except TrimSetupError as e:
+            raise UsageError(f"{case.name}: transient.initial: trim: {e}") from None
     duration = case.transient.duration if args.duration is None else args.duration
     dt = case.transient.dt if args.dt is None else args.dt
     if dt > duration:

@@ -171,6 +171,14 @@ class TransientResult:
 
 
 def initial(system: BeamSystem, case: Case) -> ga.State:
+    if case.transient.initial == "trim":
+        # steady level flight (core.trim); the run holds it only with the trim's controls in the case
+        from .trim import controls_match, initial_state, trim
+        res = trim(case)
+        if not controls_match(case, res):
+            raise SolverError("transient.initial: trim: the case's elevator and thrust are not the trim's "
+                              "(core.trim.trimmed_case sets them; strainbeam simulate does)")
+        return initial_state(system, res)
     nq = system.nq
     q0 = np.zeros(nq)
     if case.transient.initial == "static" and not system.asm.free:
