@@ -247,10 +247,10 @@ class Scene:
         case = self.case
         if case is None or case.aero is None:
             return
-        c, a = case.aero.chord, case.aero.reference_axis
         T = len(t)
         outlines = []
         for mi in case.aero.members:
+            c, a = case.aero.chord_of(mi), case.aero.reference_axis_of(mi)  # the member's planform
             off, n = self.offsets[mi], self.member_node_counts[mi]
             p = run.positions[:, off:off + n]
             _, wy, _ = br.section_axes(run.quats[:, off:off + n])
@@ -265,6 +265,7 @@ class Scene:
                 radii=np.full(strips.shape[0] * strips.shape[1], 0.002 * self.span, np.float32),
             ).partition(lengths=np.full(T, len(outlines))))
         for cs in case.aero.control_surfaces:
+            c, a = case.aero.chord_of(cs.member), case.aero.reference_axis_of(cs.member)
             off = self.offsets[cs.member]
             s_nodes = self.node_s[off:off + self.member_node_counts[cs.member]]
             s = np.unique(np.concatenate([[cs.s_start, cs.s_end],

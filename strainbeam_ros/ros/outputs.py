@@ -145,8 +145,9 @@ class Outputs:
         if aero is not None:
             for mi in aero.members:
                 off, n = line[mi]
-                le = P[off:off + n] + aero.reference_axis * aero.chord * wy[off:off + n]
-                te = P[off:off + n] - (1.0 - aero.reference_axis) * aero.chord * wy[off:off + n]
+                c, ax = aero.chord_of(mi), aero.reference_axis_of(mi)  # the member's planform
+                le = P[off:off + n] + ax * c * wy[off:off + n]
+                te = P[off:off + n] - (1.0 - ax) * c * wy[off:off + n]
                 tri = np.stack([le[:-1], te[:-1], le[1:], te[:-1], te[1:], le[1:]], axis=1).reshape(-1, 3)
                 out.append(("surface", mi, messages.MARKER_TRIANGLE_LIST, (1.0, 1.0, 1.0), (0.7, 0.7, 0.75, 0.6),
                             tri, None))

@@ -227,6 +227,9 @@ class SolverNode(Node):
         self.params = p
         ov = [o for o in p["overrides"] if o]
         self.case = load_case(resolve_case_path(p["case"]), ov)
+        if self.case.transient.initial == "trim":
+            from ..core.trim import flying_case
+            self.case = flying_case(self.case)  # its elevator and engines at the trim's values (docs/trim.md)
         modes = p["modes"] or None
         self.system, _, _ = solvers.build_system(self.case, modes=modes, about=p["about"] or None)
         self.embedded_aero = self.system.aero  # None without aero; the local strip geometry in node mode
