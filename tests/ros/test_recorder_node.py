@@ -90,9 +90,10 @@ def _recorded_run(tmp_path, recorder_params, gate_topics=TOPICS):
             _spin_until(ex, subscribed, 60, "the recorder's subscriptions")
             poses = []
             node.create_subscription(PoseArray, "beam/poses", poses.append, 100)  # the second subscriber: go
-            _spin_until(ex, lambda: solver.poll() is not None, 60, "the solver to finish")
+            # its start-up compiles the step kernels after a kernel edit (minutes on a loaded machine)
+            _spin_until(ex, lambda: solver.poll() is not None, 600, "the solver to finish")
             assert solver.returncode == 0, solver.stdout.read()
-            _spin_until(ex, lambda: len(poses) >= STEPS + 1, 5, "the probe's poses")
+            _spin_until(ex, lambda: len(poses) >= STEPS + 1, 60, "the probe's poses")
         return rec, poses
     except BaseException:
         for p in (rec, solver):
