@@ -34,11 +34,17 @@ def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
             (m.poses[-1].position.x, m.poses[-1].position.y, m.poses[-1].position.z)), qos)
         # aero/state is volatile: the aero node's first state waits until this subscription (on the graph
         # before the solver starts) has matched its publisher
-        node.create_subscription(AeroState, "aero/state", aero_states.append, qos)
+        sub_state = node.create_subscription(AeroState, "aero/state", aero_states.append, qos)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         if aero:
             procs.append(spawn(domain, "aero_node", "case:=hale_wing_aero"))
+            # a volatile topic reaches only the readers matched when a state goes out, and the aero node's
+            # wait covers only the subscribers its graph already shows: on a loaded machine its discovery
+            # of this probe can lag the whole short run, so the solver starts once the two have matched
+            t_end = time.monotonic() + timeout
+            while time.monotonic() < t_end and sub_state.get_publisher_count() == 0 and procs[0].poll() is None:
+                ex.spin_once(timeout_sec=0.05)
         solver = spawn(domain, "solver_node", "case:=hale_wing_aero", f"duration:={duration}",
                         "wait_for_subscribers:=1", *solver_params)
         procs.append(solver)
