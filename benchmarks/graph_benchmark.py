@@ -14,9 +14,12 @@
    drives; in sim time the command for t_k acts over [t_k, t_k+1].
 4. Real-time pacing at rate 1 (--realtime-rate, --realtime-duration s, default 100): release jitter of the
    steps (wall time from a step's due time to its start: p50, p99, max) and missed deadlines
-   (steps whose outputs were not out before the next step was due), from /diagnostics.
+   (steps whose outputs were not out before the next step was due), from /diagnostics;
+   --realtime-priority N runs the solver and aero node under SCHED_FIFO, --burners K beside K CPU-bound jobs.
+5. The aircraft: hale_aircraft (40 wing elements, boom and tails) trimmed at 25 m/s in free flight, every
+   topic every step, pace fast (embedded aerodynamics: free flyers do not use the aero node).
 
-    .venv/bin/python benchmarks/graph_benchmark.py [--duration 20] [--repeat 3] [--only fast,record,latency,realtime]
+    .venv/bin/python benchmarks/graph_benchmark.py [--duration 20] [--repeat 3] [--only fast,record,latency,realtime,aircraft]
 """
 from __future__ import annotations
 
@@ -143,8 +146,8 @@ def main():
                     help="realtime section: the inflow in the aero node (default) or in the solver's process")
     ap.add_argument("--burners", type=int, default=0,
                     help="CPU-bound processes to run beside the realtime section (a loaded machine)")
-    ap.add_argument("--only", default="fast,record,latency,realtime",
-                    help="comma-separated sections: fast, record, latency, realtime")
+    ap.add_argument("--only", default="fast,record,latency,realtime,aircraft",
+                    help="comma-separated sections: fast, record, latency, realtime, aircraft")
     a = ap.parse_args()
     only = set(a.only.split(","))
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -201,6 +204,11 @@ def main():
         print(f"  command latency (lock-step, example controller): gauge -> command "
               f"{statistics.median(x['turnaround_ms'] for x in lat):.2f} ms wall; command -> pose of the step it "
               f"drives {statistics.median(x['effect_ms'] for x in lat):.2f} ms wall; 1 step (10 ms) of sim time")
+    if "aircraft" in only:
+        rtf, rows = _aircraft(domain + 40, a.duration, a.repeat)
+        print(f"  hale_aircraft (40 wing elements + boom and tails, trimmed at 25 m/s, embedded aero), pace fast, "
+              f"{a.duration:g} s, every topic every step: real-time factor {rtf:.3f} (median of {len(rows)}; "
+              f"{statistics.median(float(g['solver_iterations']) for g in rows):.0f} sub-iterations in the last step)")
     if "realtime" in only:
         fifo = [f"realtime_priority:={a.realtime_priority}"] if a.realtime_priority else []
         # normal-priority jobs, whatever this process runs under
@@ -222,6 +230,16 @@ def main():
               f"max {g.get('release_jitter_max_ms')} ms; missed deadlines {g.get('missed_deadlines')}; "
               f"real-time factor {float(g['real_time_factor']):.4f}; wall time per step (release to published) "
               f"p50 {g.get('step_wall_p50_ms')} ms, p99 {g.get('step_wall_p99_ms')} ms, max {g.get('step_wall_max_ms')} ms")
+
+
+def _aircraft(domain, duration, repeat):
+    """hale_aircraft with 40 wing elements (20 a half) and its boom and tails, trimmed at 25 m/s, free flight
+    (embedded aerodynamics: the aero node serves clamped structures), every topic every step, pace fast."""
+    ov = ("overrides:=['structure.members.0.elements=20','structure.members.1.elements=20',"
+          "'transient.initial=trim']")
+    rows = [_graph(domain + i, duration, case="hale_aircraft", extra=["aero_mode:=embedded", ov])["kv"]
+            for i in range(repeat)]
+    return statistics.median(float(g["real_time_factor"]) for g in rows), rows
 
 
 if __name__ == "__main__":
