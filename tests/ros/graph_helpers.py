@@ -68,3 +68,14 @@ def spawn(dom: int, module: str, *params) -> subprocess.Popen:
     for p in params:
         args += ["-p", p]
     return subprocess.Popen(args, env=env(dom), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def spin_until_exit(ex, proc, timeout=60.0, drain=40):
+    """Spin the probe's executor until the node's process ends (at most `timeout` s), then `drain` short spins
+    for what is still in flight; the node must exit 0 (its captured output is the failure message)."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end and proc.poll() is None:
+        ex.spin_once(timeout_sec=0.05)
+    for _ in range(drain):
+        ex.spin_once(timeout_sec=0.02)
+    assert proc.wait(timeout=30) == 0, proc.stdout.read()

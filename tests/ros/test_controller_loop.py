@@ -2,7 +2,6 @@
 strain-feedback controller, each in its own process.  Closed loop must cut the 25 m/s LCO tip
 amplitude at least in half against open loop (the same harness with the controller disabled)."""
 import os
-import time
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ from geometry_msgs.msg import PoseArray  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from graph_helpers import domain as graph_domain, spawn  # noqa: E402
+from graph_helpers import domain as graph_domain, spawn, spin_until_exit  # noqa: E402
 
 DURATION = 20.0
 OVERRIDES = "overrides:=['transient.perturbation=0.3']"  # a larger seed: the LCO grows within the run
@@ -42,12 +41,7 @@ def _loop(enabled: bool):
         solver = spawn(domain, "solver_node", "case:=hale_wing_flap", OVERRIDES, "pace:=lockstep",
                         "lockstep_trigger:=command", f"duration:={DURATION}", "wait_for_subscribers:=1")
         procs.append(solver)
-        t_end = time.monotonic() + 900
-        while time.monotonic() < t_end and solver.poll() is None:
-            ex.spin_once(timeout_sec=0.05)
-        for _ in range(60):
-            ex.spin_once(timeout_sec=0.02)
-        assert solver.wait(timeout=30) == 0, solver.stdout.read()
+        spin_until_exit(ex, solver, timeout=900, drain=60)
         stamps = sorted(tips)
         t = np.array(stamps) * 1e-9
         z = np.array([tips[s] for s in stamps])

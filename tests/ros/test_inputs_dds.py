@@ -18,7 +18,7 @@ from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
 from strainbeam_ros.core import solvers  # noqa: E402
 from strainbeam_ros.core import structure as stc  # noqa: E402
 from strainbeam_ros.core.integrators import generalized_alpha as ga  # noqa: E402
-from graph_helpers import domain as graph_domain, spawn  # noqa: E402
+from graph_helpers import domain as graph_domain, spawn, spin_until_exit  # noqa: E402
 
 STEPS = 8
 OVERRIDES = "overrides:=['loads.points=[]']"
@@ -70,12 +70,7 @@ def test_external_load_at_the_tip_station_and_a_rejected_one():
             ex.spin_once(timeout_sec=0.05)
         fut = client.call_async(StepN.Request(steps=STEPS))
         ex.spin_until_future_complete(fut, timeout_sec=30)
-        t_end = time.monotonic() + 60
-        while time.monotonic() < t_end and proc.poll() is None:
-            ex.spin_once(timeout_sec=0.05)
-        for _ in range(40):
-            ex.spin_once(timeout_sec=0.02)
-        assert proc.wait(timeout=30) == 0, proc.stdout.read()
+        spin_until_exit(ex, proc)
     finally:
         if proc.poll() is None:
             proc.terminate()
@@ -138,12 +133,7 @@ def test_a_wrench_and_a_load_array_add_up_at_the_tip():
         assert rejected("loads/external") and rejected(f"loads/wrench/{member}/tip"), [d.status[0].message for d in diags]
         fut = client.call_async(StepN.Request(steps=STEPS))
         ex.spin_until_future_complete(fut, timeout_sec=120)
-        t_end = time.monotonic() + 60
-        while time.monotonic() < t_end and proc.poll() is None:
-            ex.spin_once(timeout_sec=0.05)
-        for _ in range(40):
-            ex.spin_once(timeout_sec=0.02)
-        assert proc.wait(timeout=30) == 0, proc.stdout.read()
+        spin_until_exit(ex, proc)
     finally:
         if proc.poll() is None:
             proc.terminate()

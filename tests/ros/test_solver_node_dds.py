@@ -2,11 +2,10 @@
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 
-from graph_helpers import domain as graph_domain
+from graph_helpers import domain as graph_domain, spin_until_exit
 from ros_required import require_ros
 
 rclpy = require_ros()
@@ -25,16 +24,6 @@ def _spawn(domain, *params):
     for p in params:
         args += ["-p", p]
     return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def spin_until_exit(ex, proc, timeout=60.0):
-    """Spin the probe until the node's process ends, then drain what is still in flight; the node must exit 0."""
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end and proc.poll() is None:
-        ex.spin_once(timeout_sec=0.05)
-    for _ in range(40):
-        ex.spin_once(timeout_sec=0.02)
-    assert proc.wait(timeout=30) == 0, proc.stdout.read()
 
 
 def test_every_step_arrives_with_the_core_values():

@@ -15,7 +15,8 @@ from strainbeam_msgs.srv import StepN  # noqa: E402
 
 from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
 from strainbeam_ros.core import sensors, solvers  # noqa: E402
-from test_solver_node_dds import _spawn, spin_until_exit  # noqa: E402
+from graph_helpers import spin_until_exit  # noqa: E402
+from test_solver_node_dds import _spawn  # noqa: E402
 
 
 def _run_lockstep(steps, *params):

@@ -27,7 +27,7 @@ from strainbeam_ros.core.integrators import generalized_alpha as ga  # noqa: E40
 from strainbeam_ros.core.thrust import ThrustActuators  # noqa: E402
 from strainbeam_ros.ros import messages, outputs  # noqa: E402
 from strainbeam_ros.ros import launcher  # noqa: E402
-from graph_helpers import domain as graph_domain, env as graph_env  # noqa: E402
+from graph_helpers import domain as graph_domain, env as graph_env, spin_until_exit  # noqa: E402
 
 STEPS = 6
 NS = "/uav"
@@ -158,10 +158,7 @@ def test_a_thrust_command_over_the_limit_is_applied_saturated_and_a_bad_one_coun
         stamps = [n * 10**6 for n in range(1, STEPS + 1)]  # the steps' (the initial state may go unseen)
         while time.monotonic() < t_end and not all(k in tips and k in states for k in stamps):
             ex.spin_once(timeout_sec=0.05)
-        t_end = time.monotonic() + 60
-        while time.monotonic() < t_end and proc.poll() is None:
-            ex.spin_once(timeout_sec=0.05)
-        assert proc.wait(timeout=30) == 0, proc.stdout.read()
+        spin_until_exit(ex, proc, drain=0)
     finally:
         if proc.poll() is None:
             proc.terminate()
