@@ -987,12 +987,7 @@ class _V:
         for i, r in enumerate(self.list_of(raw, "loads.thrust")):
             k = f"loads.thrust.{i}"
             r = self.mapping(r, k, SCHEMA["loads"]["thrust"].sub)
-            name = self.string(r["name"], f"{k}.name")
-            if not re.fullmatch(GAUGE_NAME.strip("^$"), name):
-                raise self.err(f"{k}.name", f"must be a valid ROS name token (letters, digits, _), got {name!r}")
-            if name in names:
-                raise self.err(f"{k}.name", f"duplicate name {name!r} (engines and loads.points name stations)")
-            names.add(name)
+            name = self.topic_name(r["name"], f"{k}.name", names, "name", " (engines and loads.points name stations)")
             mi = self.member_ref(r.get("member"), f"{k}.member", members)
             s = self.station(r.get("s"), f"{k}.s", members[mi])
             d = np.array(self.vector(r.get("direction"), f"{k}.direction", 3, (0.0, 1.0, 0.0)))
@@ -1065,18 +1060,24 @@ class _V:
                                 f"sum of the other two ({_fmt(ev.sum() - ev.max())} kg m^2)")
         return tuple(tuple(float(x) for x in row) for row in I)
 
+    def topic_name(self, raw, key: str, names: set, what: str, why: str = "") -> str:
+        """A name that becomes a topic's last token (strain_gauges/<name>, loads/wrench/<name>): a ROS name
+        token, unique among `names` (added to them)."""
+        name = self.string(raw, key)
+        if not re.fullmatch(GAUGE_NAME.strip("^$"), name):
+            raise self.err(key, f"must be a valid ROS name token (letters, digits, _), got {name!r}")
+        if name in names:
+            raise self.err(key, f"duplicate {what} {name!r}{why}")
+        names.add(name)
+        return name
+
     def gauges(self, raw, members: list[Member]) -> tuple:
         raw = self.mapping(raw, "sensors", SCHEMA["sensors"])
         out, names = [], set()
         for i, g in enumerate(self.list_of(raw.get("strain_gauges"), "sensors.strain_gauges")):
             k = f"sensors.strain_gauges.{i}"
             g = self.mapping(g, k, SCHEMA["sensors"]["strain_gauges"].sub)
-            name = self.string(g["name"], f"{k}.name")
-            if not re.fullmatch(GAUGE_NAME.strip("^$"), name):
-                raise self.err(f"{k}.name", f"must be a valid ROS name token (letters, digits, _), got {name!r}")
-            if name in names:
-                raise self.err(f"{k}.name", f"duplicate gauge name {name!r}")
-            names.add(name)
+            name = self.topic_name(g["name"], f"{k}.name", names, "gauge name")
             mi = self.member_ref(g.get("member"), f"{k}.member", members)
             out.append(GaugeSpec(
                 name=name, member=mi, s=self.station(g.get("s"), f"{k}.s", members[mi]),
