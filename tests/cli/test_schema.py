@@ -215,7 +215,7 @@ BAD = [  # (base, key, value, the loader's key path): each value breaks a rule b
 ]
 
 
-@pytest.mark.parametrize("base, key, value, where", BAD, ids=[f"{b[1]}={b[2]!r}" for b in BAD])
+@pytest.mark.parametrize("base, key, value, where", BAD, ids=[f"{b[1]}=<deleted>" if b[2] is _DELETE else f"{b[1]}={b[2]!r}" for b in BAD])
 def test_the_json_schema_and_the_loader_reject_the_same_values(base, key, value, where):
     tree = copy.deepcopy(base())
     _put(tree, key, value)

@@ -22,9 +22,10 @@ LOCKS = os.path.join(tempfile.gettempdir(), "strainbeam_ros-domains")
 _count = itertools.count()
 _used: set[int] = set()
 _held: collections.deque = collections.deque()  # (domain, locked file descriptor), newest last
+_pinned: list = []  # (domain, locked file descriptor) kept for the process's life
 
 
-def _reserve(d: int) -> bool:
+def _reserve(d: int, pin: bool = False) -> bool:
     """Domain d for this process alone among the test processes of this machine (an flock on a file per
     domain, released when the process ends or has taken HELD newer ones): two suites run side by side
     would otherwise hear each other's graphs."""
@@ -35,6 +36,9 @@ def _reserve(d: int) -> bool:
     except BlockingIOError:
         os.close(fd)
         return False
+    if pin:
+        _pinned.append((d, fd))
+        return True
     _held.append((d, fd))
     while len(_held) > HELD:
         os.close(_held.popleft()[1])
@@ -51,6 +55,19 @@ def domain() -> int:
     free = [FIRST + (base + next(_count) * 37) % COUNT for _ in range(COUNT)]  # 37 and 200: every domain once
     free = [d for d in free if d not in _used]
     d = next((d for d in free if _reserve(d)), free[0])
+    _used.add(d)
+    return d
+
+
+def pinned_domain() -> int:
+    """A domain this process keeps for its whole life, for the graphs its tests make in-process on the
+    environment's ROS_DOMAIN_ID: each worker of a parallel run (tests/conftest.py) takes one, so the
+    workers' in-process nodes do not hear each other."""
+    base = os.getpid() * 7 + int(time.time() * 1000)
+    free = [FIRST + (base + k * 37) % COUNT for k in range(COUNT)]
+    d = next((d for d in free if d not in _used and _reserve(d, pin=True)), None)
+    if d is None:
+        raise RuntimeError(f"every ROS domain in {FIRST}..{FIRST + COUNT - 1} is taken by other test processes")
     _used.add(d)
     return d
 

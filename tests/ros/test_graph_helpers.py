@@ -36,3 +36,23 @@ def test_a_domain_held_by_one_test_process_is_not_handed_to_another():
     finally:
         first.stdin.close()
         first.wait(timeout=60)
+
+
+def test_a_pinned_domain_stays_held_while_the_process_takes_others():
+    import graph_helpers as g
+
+    # a parallel-run worker pins its in-process domain, then its tests take more than HELD others
+    first = subprocess.Popen(_python(f"p = g.pinned_domain(); o = [g.domain() for _ in range({g.HELD + 2})]; "
+                                     "print(p, *o, flush=True); sys.stdin.read()"),
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        pinned, *others = [int(x) for x in first.stdout.readline().split()]
+        assert pinned not in others and g.FIRST <= pinned < g.FIRST + g.COUNT
+        r = subprocess.run(_python(f"print(g._reserve({pinned}), g._reserve({others[0]}))"),
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        # the pinned one is still held; the oldest of the others has been let go
+        assert r.stdout.split() == ["False", "True"]
+    finally:
+        first.stdin.close()
+        first.wait(timeout=60)
