@@ -15,4 +15,7 @@ export ROS_PYTHON_CHECK_FIELDS=1
 # concurrent test runs from seeing each other.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
-exec "$ROOT/.venv/bin/python" -m pytest tests "$@"
+# Two pytest-xdist workers, a test file to each at a time (module fixtures are computed once): most tests
+# wait on node processes and DDS, so two keep both cores busy. STRAINBEAM_TEST_WORKERS=0 runs serially;
+# each worker takes its own ROS domain for in-process nodes (tests/conftest.py).
+exec "$ROOT/.venv/bin/python" -m pytest tests -n "${STRAINBEAM_TEST_WORKERS:-2}" --dist loadfile "$@"
