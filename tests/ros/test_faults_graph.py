@@ -64,7 +64,15 @@ class Proc:
         return "".join(l for l in self.lines if l is not None)
 
     def finish(self, timeout=120.0) -> int:
-        code = self.p.wait(timeout=timeout)
+        try:
+            code = self.p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            # a hung launcher: SIGABRT makes its faulthandler (-X faulthandler, _launch) print every thread's
+            # stack into the output, which the failure then shows
+            self.p.send_signal(signal.SIGABRT)
+            with self.cond:
+                self.cond.wait_for(lambda: None in self.lines, 30.0)
+            raise AssertionError(f"{' '.join(map(str, self.p.args[1:]))} still running after {timeout:g} s:\n{self.text}") from None
         with self.cond:
             self.cond.wait_for(lambda: None in self.lines, 10.0)
         return code
@@ -79,7 +87,7 @@ class Proc:
 
 
 def _launch(dom, *args):
-    return Proc([sys.executable, "-m", "strainbeam_ros.cli", "launch", *args], graph_env(dom))
+    return Proc([sys.executable, "-X", "faulthandler", "-m", "strainbeam_ros.cli", "launch", *args], graph_env(dom))
 
 
 def _pids(text):
