@@ -10,7 +10,8 @@ whose eigenvalues s are the aeroelastic roots (paper Table 7; Su & Cesnik's
 approach of Ref. 4).  r is affine in x, so dr/dx is exact from unit columns; the
 state derivatives are central differences.  'Linear' flutter linearizes about
 the undeformed shape, 'nonlinear' about the static aeroelastic deformation at
-each speed.
+each speed.  A free structure adds its body velocities and orientation to y
+(`linearize`): about a trim, its flight-dynamic roots (core.flight_dynamics).
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .model import Case
+from .rigid_body import quat_from_rotvec, quat_multiply
 from .system import BeamSystem, Pose
 
 
@@ -59,45 +61,80 @@ class FlutterResult:
     noise_damping_ratio: float = 0.0  # the rule's number (NOISE_DAMPING_RATIO)
 
 
-def linearize(system: BeamSystem, q0: np.ndarray, t: float = 0.0, step: float = 1e-6):
-    nq, nl = system.nq, system.n_inflow
-    if system.n_body:
-        raise ValueError("flutter is implemented for clamped structures")
-    pose = Pose()
+def linearize(system: BeamSystem, q0: np.ndarray, t: float = 0.0, step: float = 1e-6, *,
+              u0: np.ndarray | None = None, pose: Pose | None = None, inputs: dict | None = None,
+              controls=None):
+    """The pencil E y_dot = F y (module docstring) about the state (q0, q_dot = 0, u0, pose) held by `inputs`.
+
+    A free structure (system.n_body = 6) adds the body (Eq. 10, 17): y = (q, q_dot, beta, lambda, phi),
+    beta = (v_B, omega_B) in B among the first-order unknowns as the system carries them, and phi the
+    small rotation of B resolved in G that takes the pose's quaternion zeta0 to zeta = exp(phi) zeta0.
+    The paper's kinematics zeta_dot = -1/2 Omega_zeta(omega_B) zeta (Eq. 17) linearized about
+    omega_B = 0 is phi_dot = C^GB(zeta0) omega_B: the last three rows.  Where B is (P_B) enters neither
+    gravity nor the air (constant density, still air): it is left out, as are zeta's norm and the
+    heading, which gravity does not see (a zero root).  u0 = (beta0, lambda0) defaults to rest.
+
+    `controls` = (inputs_of, c0): inputs_of(c) gives the evaluation's inputs for the control vector c
+    (core.trim's elevator and thrust); then `inputs` defaults to inputs_of(c0) and the input matrix G
+    (E y_dot = F y + G dc) is returned too, as (E, F, G), by central differences about c0.
+    """
+    nq, nl, nb = system.nq, system.n_inflow, system.n_body
+    nu = nb + nl
+    nphi = 3 if nb else 0
+    pose = Pose() if pose is None else pose
     zq = np.zeros(nq)
-    zl = np.zeros(nl)
-    nx = nq + nl
+    u0 = np.zeros(nu) if u0 is None else np.asarray(u0, float)
+    if controls is not None:
+        inputs_of, c0 = controls
+        c0 = np.asarray(c0, float)
+        if inputs is None:
+            inputs = inputs_of(c0)
+    zeta0 = np.asarray(pose.zeta, float)
+    nx = nq + nu
 
-    def res(q, qd, lam, x):
-        return system.evaluate(q, qd, lam, pose, t, with_mass=False).residual(x)
+    def pose_of(phi):
+        return Pose(zeta=quat_multiply(quat_from_rotvec(phi), zeta0), P_B=pose.P_B) if nphi else pose
 
-    ev0 = system.evaluate(q0, zq, zl, pose, t, with_mass=False)
+    def res(q, qd, u, phi, x, inp=inputs):
+        return system.evaluate(q, qd, u, pose_of(phi), t, with_mass=False, inputs=inp).residual(x)
+
+    ev0 = system.evaluate(q0, zq, u0, pose, t, with_mass=False, inputs=inputs)
     r0 = ev0.residual(np.zeros(nx))
     Rx = np.column_stack([ev0.residual(e) - r0 for e in np.eye(nx)])
 
-    def d(fun, n):
+    def d(fun, x0):
         cols = []
-        for j in range(n):
-            h = step * max(1.0, abs(q0[j])) if n == nq else step
-            e = np.zeros(n)
+        for j in range(x0.size):
+            h = step * max(1.0, abs(x0[j]))
+            e = np.zeros(x0.size)
             e[j] = h
             cols.append((fun(e) - fun(-e)) / (2 * h))
-        return np.column_stack(cols)
+        return np.column_stack(cols) if cols else np.zeros((nx, 0))
 
     xz = np.zeros(nx)
-    Rq = d(lambda e: res(q0 + e, zq, zl, xz), nq)
-    Rqd = d(lambda e: res(q0, e, zl, xz), nq)
-    Rl = d(lambda e: res(q0, zq, e, xz), nl) if nl else np.zeros((nx, 0))
-    n = nq + nq + nl
+    ph0 = np.zeros(nphi)
+    Rq = d(lambda e: res(q0 + e, zq, u0, ph0, xz), q0)
+    Rqd = d(lambda e: res(q0, e, u0, ph0, xz), zq)
+    Ru = d(lambda e: res(q0, zq, u0 + e, ph0, xz), u0)
+    Rphi = d(lambda e: res(q0, zq, u0, e, xz), ph0)
+    n = 2 * nq + nu + nphi
     E = np.zeros((n, n))
     F = np.zeros((n, n))
     E[:nq, :nq] = np.eye(nq)
-    E[nq:, nq:] = Rx  # columns: q_ddot, lambda_dot
+    E[nq:nq + nx, nq:nq + nx] = Rx  # columns: q_ddot, beta_dot, lambda_dot
     F[:nq, nq:2 * nq] = np.eye(nq)
-    F[nq:, :nq] = -Rq
-    F[nq:, nq:2 * nq] = -Rqd
-    F[nq:, 2 * nq:] = -Rl
-    return E, F
+    F[nq:nq + nx, :nq] = -Rq
+    F[nq:nq + nx, nq:2 * nq] = -Rqd
+    F[nq:nq + nx, 2 * nq:2 * nq + nu] = -Ru
+    if nphi:
+        E[-3:, -3:] = np.eye(3)
+        F[nq:nq + nx, -3:] = -Rphi
+        F[-3:, 2 * nq + 3:2 * nq + 6] = pose.C_GB  # phi_dot = C^GB omega_B
+    if controls is None:
+        return E, F
+    G = np.zeros((n, c0.size))
+    G[nq:nq + nx] = -d(lambda e: res(q0, zq, u0, ph0, xz, inputs_of(c0 + e)), c0)
+    return E, F, G
 
 
 def roots(system: BeamSystem, q0: np.ndarray) -> np.ndarray:
@@ -111,12 +148,25 @@ def roots_and_labels(system: BeamSystem, q0: np.ndarray):
     largest share of the strain energy of its eigenvector's strain part (modal participation), named by
     its dominant strain component and its rank among the modes of that component; "inflow" where the
     eigenvector has (next to) no structural part."""
-    from . import modal as mdl
     E, F = linearize(system, q0)
     s, V = sla.eig(F, E)
     keep = np.isfinite(s)
     s, V = s[keep], V[:, keep]
     nq = system.nq
+    names, share = mode_participation(system, q0, V[:nq])
+    # structural part against the inflow part: |(q, q_dot)| of a unit eigenvector
+    structural = np.linalg.norm(V[:2 * nq], axis=0) / np.maximum(np.linalg.norm(V, axis=0), 1e-300)
+    labels = tuple("inflow" if structural[j] < INFLOW_ONLY else names[int(np.argmax(share[:, j]))]
+                   for j in range(s.shape[0]))
+    parts = tuple(() if structural[j] < INFLOW_ONLY else participation_of(names, share[:, j])
+                  for j in range(s.shape[0]))
+    return s, labels, parts
+
+
+def mode_participation(system: BeamSystem, q0: np.ndarray, Vq: np.ndarray):
+    """(names, share): the normal modes about q0 (elastic ones of a free structure), named "2nd flat
+    bending", and each mode's share (rows) of the strain energy of the strain parts Vq (columns, in q)."""
+    from . import modal as mdl
     modes = mdl.normal_modes(system.asm, system.eps(q0))
     names = []
     seen: dict[str, int] = {}
@@ -125,18 +175,16 @@ def roots_and_labels(system: BeamSystem, q0: np.ndarray):
         names.append(f"{_ordinal(seen[lab])} {lab.replace('_', ' ')}")
     K = system.asm.K
     phiK = np.einsum("ik,ij,jk->k", modes.shapes, K, modes.shapes)
-    d_eps = system.eps_rate(V[:nq])  # strain part of each eigenvector
+    d_eps = system.eps_rate(Vq)
     eta = np.linalg.lstsq(modes.shapes, d_eps, rcond=None)[0]
     share = np.abs(eta) ** 2 * phiK[:, None]
-    # structural part against the inflow part: |(q, q_dot)| of a unit eigenvector
-    structural = np.linalg.norm(V[:2 * nq], axis=0) / np.maximum(np.linalg.norm(V, axis=0), 1e-300)
     share = share / np.maximum(share.sum(axis=0, keepdims=True), 1e-300)
-    labels = tuple("inflow" if structural[j] < INFLOW_ONLY else names[int(np.argmax(share[:, j]))]
-                   for j in range(s.shape[0]))
-    parts = tuple(() if structural[j] < INFLOW_ONLY else
-                  tuple((names[i], float(share[i, j])) for i in np.argsort(-share[:, j])[:3] if share[i, j] > 0.05)
-                  for j in range(s.shape[0]))
-    return s, labels, parts
+    return names, share
+
+
+def participation_of(names, share_j) -> tuple[tuple[str, float], ...]:
+    """The (mode, share) of one eigenvector above 5 %, the three largest."""
+    return tuple((names[i], float(share_j[i])) for i in np.argsort(-share_j)[:3] if share_j[i] > 0.05)
 
 
 # structural part |(q, q_dot)| of a unit eigenvector below which a root is the inflow's own lag: the HALE
