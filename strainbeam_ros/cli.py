@@ -1,6 +1,7 @@
 """`strainbeam` command line: modal, static and transient solutions of a case file.
 
     strainbeam modes    CASE [--count K] [--about undeformed|deformed] [--json] [--set k=v ...]
+    strainbeam modes    CASE --trim [--speed U] [--rigid] [--count K] [--json]   (free aircraft about trim)
     strainbeam static   CASE [--modes K] [--about ...] [--json] [--set k=v ...]
     strainbeam simulate CASE [--duration T] [--dt DT] [--modes K] [--about ...] [--out DIR]
                              [--json] [--set k=v ...]
@@ -119,9 +120,18 @@ def build_parser() -> argparse.ArgumentParser:
                         help="override a case value before validation, e.g. structure.elements=10 or "
                              "loads.points.0.force=[0,0,10] (repeatable)")
 
-    sp = sub.add_parser("modes", help="linear normal modes (ascending frequency)")
+    sp = sub.add_parser("modes", help="linear normal modes (ascending frequency); with --trim the roots of the "
+                                      "free aircraft about level flight, flight-dynamic ones labelled")
     common(sp)
     sp.add_argument("--count", type=_count(1), default=10, help="number of modes to list (default 10)")
+    sp.add_argument("--trim", action="store_true",
+                    help="free aircraft: linearize about steady level flight (strainbeam trim) and list its "
+                         "roots: phugoid, short period, Dutch roll, roll subsidence, spiral, heading, then the "
+                         "--count least-damped aeroelastic ones (docs/trim.md)")
+    sp.add_argument("--speed", type=_positive_float, default=None, metavar="U",
+                    help="with --trim: flight speed, m/s (default: aero.speed)")
+    sp.add_argument("--rigid", action="store_true",
+                    help="with --trim: every stiffness times 1e4 (the rigid aircraft)")
 
     sp = sub.add_parser("static", help="nonlinear static solution under the case loads at t = 0")
     common(sp)
@@ -341,6 +351,10 @@ def cmd_modes(args) -> int:
     from .core.solvers import modes_of
 
     path, case = _load(args)
+    if args.trim:
+        return _flight_modes(path, case, args)
+    if args.speed is not None or args.rigid:
+        raise UsageError("--speed and --rigid apply to modes --trim only")
     about = args.about or case.modal.about
     m = modes_of(case, about=about, count=args.count)
     rows = [{"index": i + 1, "frequency_hz": float(f), "label": lab, "symmetry": sym}
@@ -356,6 +370,53 @@ def cmd_modes(args) -> int:
     print(f"{'#':>4}  {'frequency [Hz]':>15}  {'kind':<13} symmetry")
     for r in rows:
         print(f"{r['index']:>4}  {r['frequency_hz']:>15.6g}  {r['label']:<13} {r['symmetry']}")
+    return EXIT_OK
+
+
+def _flight_modes(path, case, args) -> int:
+    """modes --trim: the roots of the free aircraft linearized about its trim (core.flight_dynamics)."""
+    from .core import flight_dynamics as fd
+    from .core.trim import TrimSetupError, trim
+
+    if args.about is not None:
+        raise UsageError("--about does not apply to modes --trim (the roots are about the trimmed flight)")
+    try:
+        res = trim(case, args.speed, rigid=args.rigid)
+    except TrimSetupError as e:
+        raise UsageError(f"{path}: {e}") from None
+    model = fd.linearize_trim(case, res, rigid=args.rigid)
+    rs = fd.roots(model)
+    up = [r for r in rs if r.s.imag >= -1e-3]
+    flight = [r for r in up if r.kind == "flight"]
+    from .core.flutter import REPORT_BAND_HZ
+    # the least damped below the flutter report's band (above it: extension and high modes, undamped)
+    elastic = sorted((r for r in up if r.kind == "aeroelastic" and abs(r.s) < 2 * np.pi * REPORT_BAND_HZ),
+                     key=lambda r: r.damping_ratio)[:args.count]
+    n_inflow = sum(r.kind == "inflow" for r in up)
+    out = {"case": case.name, "speed_m_s": res.speed, "rigid": bool(args.rigid), "pitch": res.pitch,
+           "elevator": res.elevator, "thrust": res.thrust, "states": len(model.state_names),
+           "flight_roots": [fd.root_dict(r) for r in flight],
+           "aeroelastic_roots": [fd.root_dict(r) for r in elastic],
+           "inflow_roots": n_inflow, "unstable_roots": sum(fd.root_dict(r)["unstable"] for r in up)}
+    if args.json:
+        _print_json(out)
+        return EXIT_OK
+    kind = "rigid" if args.rigid else "flexible"
+    print(f"case {case.name} ({kind}): {len(model.state_names)} states linearized about level flight at "
+          f"{res.speed:g} m/s (pitch {np.degrees(res.pitch):.4g} deg, elevator {np.degrees(res.elevator):.4g} deg, "
+          f"thrust {res.thrust:.4g} N)")
+
+    def row(r):
+        flag = "  unstable" if fd.root_dict(r)["unstable"] else ""
+        return (f"  {r.label:<22} {r.s.real:>11.5g} {r.s.imag:>+11.5g}j  {r.frequency_hz:>9.4g} Hz  "
+                f"zeta {r.damping_ratio:>8.4g}{flag}")
+    print("flight-dynamic roots [1/s]:")
+    for r in flight:
+        print(row(r))
+    print(f"aeroelastic roots, the {len(elastic)} least damped below {REPORT_BAND_HZ:g} Hz:")
+    for r in elastic:
+        print(row(r))
+    print(f"inflow roots: {n_inflow};  unstable roots: {out['unstable_roots']}")
     return EXIT_OK
 
 

@@ -134,7 +134,8 @@ class FlightRoot:
     kind: str  # "flight" | "aeroelastic" | "inflow"
     rigid_share: float  # of the eigenvector's kinetic energy (beta against q_dot), 1 for a zero root
     longitudinal: float  # share of the rigid-body content in the symmetry plane (v_y, v_z, pitch)
-    participation: tuple[tuple[str, float], ...] = ()  # (normal mode, strain-energy share) above 5 %
+    participation: tuple[tuple[str, float], ...] = ()  # (normal mode, strain-energy share) above 5 %, of the
+    #                                                     strain part (a flight root's quasi-static bending)
 
     @property
     def frequency_hz(self) -> float:
@@ -171,7 +172,9 @@ def roots(model: FlightModel) -> tuple[FlightRoot, ...]:
     zero = np.abs(s) < ZERO_ROOT
     rigid = np.where(zero, 1.0, ke_b / np.maximum(ke_b + ke_e, 1e-300))
     # inflow: the structure and body hardly move (angles as the velocities they tilt, U phi)
-    moving = np.linalg.norm(np.vstack([Vq, Vqd, beta, U * phi]), axis=0) / np.maximum(np.linalg.norm(V, axis=0), 1e-300)
+    lam = V[2 * nq + 6:2 * nq + 6 + nl]
+    mv = np.linalg.norm(np.vstack([Vq, Vqd, beta, U * phi]), axis=0)
+    moving = mv / np.maximum(np.hypot(mv, np.linalg.norm(lam, axis=0)), 1e-300)
     # symmetry plane: forward and vertical velocity and pitch; lateral: side velocity, bank and heading
     lon = np.abs(beta[1]) ** 2 + np.abs(beta[2]) ** 2 + U * U * np.abs(phi[0]) ** 2
     lat = np.abs(beta[0]) ** 2 + U * U * (np.abs(phi[1]) ** 2 + np.abs(phi[2]) ** 2)
@@ -194,11 +197,20 @@ def roots(model: FlightModel) -> tuple[FlightRoot, ...]:
     def dof(j):
         return 2 if abs(s[j].imag) > flutter.OSCILLATORY else 1
 
-    # longitudinal, in ascending |s|: the first two degrees of freedom the phugoid, the next two the
-    # short period (each a complex pair, or two real roots where it is overdamped)
+    # longitudinal: the phugoid the slowest oscillatory pair (the two slowest real roots where there is
+    # none); the short period the next two degrees of freedom above it in |s| (a complex pair, or two real
+    # roots where the inflow lag splits it); the rest, rigid-body motion coupled with bending or inflow
+    for j in flight_lon:
+        labels[j] = "longitudinal"
+    osc = [j for j in flight_lon if dof(j) == 2]
+    phugoid = osc[:1] if osc else flight_lon[:2]
+    for j in phugoid:
+        labels[j] = "phugoid"
     used = 0
     for j in flight_lon:
-        labels[j] = "phugoid" if used < 2 else "short period" if used < 4 else "longitudinal"
+        if j in phugoid or abs(s[j]) <= max(abs(s[k]) for k in phugoid) or used >= 2:
+            continue
+        labels[j] = "short period"
         used += dof(j)
     # lateral: the zero root the heading, the oscillatory pair the Dutch roll, of the real roots the
     # fastest the roll subsidence and the slowest the spiral
@@ -218,7 +230,7 @@ def roots(model: FlightModel) -> tuple[FlightRoot, ...]:
             k = int(np.argmin(np.abs(s - np.conj(s[j])) + np.where(np.isin(np.arange(s.size), upper), 0.0, np.inf)))
             labels[j], kinds[j] = labels[k], kinds[k]
     return tuple(FlightRoot(complex(s[j]), labels[j], kinds[j], float(rigid[j]), float(lon_share[j]),
-                            () if kinds[j] != "aeroelastic" else flutter.participation_of(names, share[:, j]))
+                            () if kinds[j] == "inflow" else flutter.participation_of(names, share[:, j]))
                  for j in range(s.size))
 
 
