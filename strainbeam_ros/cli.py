@@ -413,7 +413,8 @@ def _flight_modes(path, case, args) -> int:
     print("flight-dynamic roots [1/s]:")
     for r in flight:
         print(row(r))
-    print(f"aeroelastic roots, the {len(elastic)} least damped below {REPORT_BAND_HZ:g} Hz:")
+    print(f"aeroelastic roots, the {len(elastic)} least damped below {REPORT_BAND_HZ:g} Hz:" if elastic else
+          f"aeroelastic roots: none below {REPORT_BAND_HZ:g} Hz")
     for r in elastic:
         print(row(r))
     print(f"inflow roots: {n_inflow};  unstable roots: {out['unstable_roots']}")
