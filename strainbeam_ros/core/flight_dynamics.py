@@ -19,7 +19,8 @@ case: B_x along the right wing, B_y forward, B_z up.  So
   in B: a controller that moves it fast adds the apparent-mass terms of Eq. 13's flap rate, not here.
 
 `FlightModel.pitch` and `.pitch_rate` are the indices of theta and omega_B,x in y; `.index(name)` any
-other by its name in `.state_names`.  `roots(model)` gives every eigenvalue labelled: the flight-dynamic
+other by its name in `.state_names`.  `quasi_static(model, keep)` residualizes it onto a few named states
+(e.g. LONGITUDINAL: v_y, v_z, omega_x, pitch) for a small model.  `roots(model)` gives every eigenvalue labelled: the flight-dynamic
 roots (phugoid, short period, Dutch roll, roll subsidence, spiral, heading) by the rigid-body content of
 their eigenvectors, the aeroelastic ones by their dominant normal mode (as `flutter.roots_and_labels`),
 and the inflow's own lags.
@@ -126,6 +127,17 @@ def linearize_trim(case: Case, res: TrimResult, *, rigid: bool = False, step: fl
                        mass=np.asarray(ev.M))
 
 
+def quasi_static(model: FlightModel, keep=LONGITUDINAL) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of the states named in `keep` with every other state following quasi-statically (its rate
+    zero: residualization): the rigid aircraft's flight dynamics with quasi-steady strips, or a small
+    model for a controller's first design.  The columns of B are the model's inputs."""
+    A, B = model.A, model.B
+    k = [model.index(n) for n in keep]
+    r = [i for i in range(A.shape[0]) if i not in set(k)]
+    X = np.linalg.solve(A[np.ix_(r, r)], np.hstack([A[np.ix_(r, k)], B[r]]))
+    return A[np.ix_(k, k)] - A[np.ix_(k, r)] @ X[:, :len(k)], B[k] - A[np.ix_(k, r)] @ X[:, len(k):]
+
+
 @dataclass(frozen=True)
 class FlightRoot:
     s: complex  # rad/s
@@ -198,20 +210,27 @@ def roots(model: FlightModel) -> tuple[FlightRoot, ...]:
         return 2 if abs(s[j].imag) > flutter.OSCILLATORY else 1
 
     # longitudinal: the phugoid the slowest oscillatory pair (the two slowest real roots where there is
-    # none); the short period the next two degrees of freedom above it in |s| (a complex pair, or two real
-    # roots where the inflow lag splits it); the rest, rigid-body motion coupled with bending or inflow
+    # none); the short period the oscillatory pair above it with the most angle of attack (relative to
+    # the speed's and the pitch's share, times the rigid-body share: a heave-pitch motion at nearly
+    # constant speed), or the two real roots with the most where none oscillates; the rest, rigid-body
+    # motion coupled with bending or the inflow's lags
+    e_V = np.asarray(model.trim.v_B, float) / U
+    e_n = np.array([0.0, -e_V[2], e_V[1]])  # normal to the flight path in the symmetry plane, up
+    dV, dn = np.abs(e_V @ beta[:3]) / U, np.abs(e_n @ beta[:3]) / U
+    alpha = rigid * dn / np.maximum(np.maximum(np.maximum(dV, dn), np.abs(phi[0])), 1e-300)
     for j in flight_lon:
         labels[j] = "longitudinal"
     osc = [j for j in flight_lon if dof(j) == 2]
     phugoid = osc[:1] if osc else flight_lon[:2]
     for j in phugoid:
         labels[j] = "phugoid"
-    used = 0
-    for j in flight_lon:
-        if j in phugoid or abs(s[j]) <= max(abs(s[k]) for k in phugoid) or used >= 2:
-            continue
+    slowest = max((abs(s[k]) for k in phugoid), default=0.0)
+    above = [j for j in flight_lon if j not in phugoid and abs(s[j]) > slowest]
+    above_osc = [j for j in above if dof(j) == 2]
+    short = (sorted(above_osc, key=lambda j: -alpha[j])[:1] if above_osc
+             else sorted(above, key=lambda j: -alpha[j])[:2])
+    for j in short:
         labels[j] = "short period"
-        used += dof(j)
     # lateral: the zero root the heading, the oscillatory pair the Dutch roll, of the real roots the
     # fastest the roll subsidence and the slowest the spiral
     lat_real = [j for j in flight_lat if dof(j) == 1 and not zero[j]]

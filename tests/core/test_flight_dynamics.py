@@ -88,19 +88,9 @@ def test_rigid_phugoid_is_lanchester_with_the_tails_pitch_damping(rigid):
     assert ph.longitudinal > 0.999
 
 
-def _quasi_static(model):
-    """(A, B) of the longitudinal rigid-body states (v_y, v_z, omega_x, pitch) with every other state
-    following quasi-statically (its rate zero): the inflow and the strains of the rigid aircraft."""
-    A, B = model.A, model.B
-    lon = [model.index(k) for k in ("v_y", "v_z", "omega_x", "pitch")]
-    rest = [i for i in range(A.shape[0]) if i not in lon]
-    X = np.linalg.solve(A[np.ix_(rest, rest)], np.hstack([A[np.ix_(rest, lon)], B[rest]]))
-    return (A[np.ix_(lon, lon)] - A[np.ix_(lon, rest)] @ X[:, :4], B[lon] - A[np.ix_(lon, rest)] @ X[:, 4:])
-
-
 def test_short_period_against_the_two_state_approximation(rigid):
     _, res, model, rs = rigid
-    Ar, _ = _quasi_static(model)
+    Ar, _ = fd.quasi_static(model)
     four = np.linalg.eigvals(Ar)
     sp4 = four[np.argmax(np.abs(four))]
     # the classical approximation: constant speed, heave and pitch rate only (Z_w, Z_q, M_w, M_q)
@@ -156,7 +146,7 @@ def test_the_input_matrix_is_the_elevators_and_the_engines(rigid):
     accelerates the whole aircraft forward at 1/m along the engine's line (B_y, through the centre of
     mass's height to 3 mm), a trailing-edge-down elevator pitches it nose down."""
     _, res, model, _ = rigid
-    _, Br = _quasi_static(model)
+    _, Br = fd.quasi_static(model)
     assert Br[0, 1] == pytest.approx(1.0 / MASS, rel=0.02)  # d v_y_dot / d T
     assert abs(Br[2, 1]) < 0.01 * abs(Br[2, 0]) / 0.1  # no pitch from the thrust, next to 0.1 rad of elevator / N
     assert Br[2, 0] < 0  # d omega_x_dot / d delta_e: nose down
