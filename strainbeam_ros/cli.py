@@ -703,7 +703,8 @@ def cmd_flutter(args) -> int:
     if case.aero is None:
         raise UsageError(f"{path}: aero: the case has no aero section; flutter needs aerodynamics")
     if case.structure.boundary != "clamped":
-        raise UsageError(f"{path}: structure.boundary: flutter is implemented for clamped structures")
+        raise UsageError(f"{path}: structure.boundary: flutter sweeps clamped structures; a free aircraft's "
+                         f"roots about trim: strainbeam modes {case.name} --trim")
     about = args.about or "undeformed"
     speeds = args.speeds if args.speeds is not None else np.linspace(0.5, 1.6, 23) * case.aero.speed
 

@@ -96,7 +96,6 @@ def state_names(nq: int, n_inflow: int) -> tuple[str, ...]:
 def linearize_trim(case: Case, res: TrimResult, *, rigid: bool = False, step: float = 1e-6) -> FlightModel:
     """The linear model about the trim `res` of `case` (core.trim.trim(case, ..., rigid=rigid): pass the
     same `rigid`).  Full finite-element strains, as the trim solves them."""
-    from . import structure as stc
     from .solvers import build_system
 
     flying = trimmed_case(case, res, rigid=rigid)
@@ -104,7 +103,7 @@ def linearize_trim(case: Case, res: TrimResult, *, rigid: bool = False, step: fl
     system, _, _ = build_system(flying)
     if not system.n_body:
         raise ValueError("flight dynamics needs a free-flying structure (structure.boundary: free)")
-    ctl = controls(flying, stc.assemble(flying))
+    ctl = controls(flying, system.asm)
     n_eng = len(ctl.engines)
 
     def inputs_of(c):

@@ -37,6 +37,7 @@ def test_modes_trim_text_lists_the_flexible_aircrafts_aeroelastic_roots_too(caps
     (["modes", "hale_aircraft", "--speed", "25"], "--speed and --rigid apply to modes --trim only"),
     (["modes", "hale_aircraft", "--trim", "--about", "deformed"], "--about does not apply to modes --trim"),
     (["modes", "hale_wing_aero", "--trim"], "trim needs a free-flying structure"),
+    (["flutter", "hale_aircraft"], "strainbeam modes hale_aircraft --trim"),
 ])
 def test_bad_modes_trim_input_is_one_line(capsys, argv, text):
     assert main(argv) == 2
