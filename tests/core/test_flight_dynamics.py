@@ -36,21 +36,35 @@ def rigid():
     return case, res, model, fd.roots(model)
 
 
-def test_the_linear_model_predicts_a_short_transient_from_a_perturbed_trim(rigid):
-    case, res, model, _ = rigid
+COARSE = tuple(f"structure.members.{i}.elements={n}" for i, n in enumerate((8, 8, 2, 2, 2, 2)))
+
+
+@pytest.fixture(scope="module")
+def flexible_coarse():
+    case = _case(*COARSE)
+    res = tr.trim(case)
+    return case, res, fd.linearize_trim(case, res)
+
+
+@pytest.mark.parametrize("which", ["rigid", "flexible"])
+def test_the_linear_model_predicts_a_short_transient_from_a_perturbed_trim(which, request):
+    if which == "rigid":
+        case, res, model, _ = request.getfixturevalue("rigid")
+    else:  # the deformed aircraft (tip 8 m up), 8 elements a half wing
+        case, res, model = request.getfixturevalue("flexible_coarse")
     system = model.system
     # a nose-up pitch rate and a sink: the short period's and the heave's response
     d_beta = np.array([0.0, 0.0, -0.1, 0.01, 0.0, 0.0])
     u0 = np.concatenate([res.v_B + d_beta[:3], d_beta[3:], np.zeros(system.n_inflow)])
     state = ga.initial_state(system, res.q, np.zeros(system.nq), u0, Pose(zeta=res.zeta), 0.0)
-    params = ga.AlphaParams.of(tr.trimmed_case(case, res, rigid=True).transient)
+    params = ga.AlphaParams.of(tr.trimmed_case(case, res, rigid=which == "rigid").transient)
     dt, n = 0.0025, 160
     for s, _ in solvers.trajectory(system, state, dt, n, params):
         pass
     y0 = np.zeros(model.A.shape[0])
     y0[model.body] = d_beta
     # the slow roots' modal superposition: the stiffened structure's 1e7 rad/s roots are far beyond the
-    # step (dt = 0.01 s) and beyond what the matrix exponential resolves next to the flight roots
+    # step and beyond what a matrix exponential resolves next to the flight roots
     lam, V = np.linalg.eig(model.A)
     c = np.linalg.solve(V, y0)
     slow = np.abs(lam) < 1e3
@@ -64,6 +78,10 @@ def test_the_linear_model_predicts_a_short_transient_from_a_perturbed_trim(rigid
     # integrator's own error is 15 %: the inflow's -3 to -17 1/s lags need the small step)
     scale = np.array([0.1, 0.1, 0.1, 0.01, 0.01, 0.01, 0.001])
     assert np.all(np.abs(got - want) < 0.01 * scale), (got, want)
+    if which == "flexible":  # and the wing's bending the perturbation started, to 5 %
+        dq_nl, dq = s.q - res.q, y[:system.nq]
+        assert np.linalg.norm(dq) > 1e-6
+        assert np.linalg.norm(dq_nl - dq) < 0.05 * np.linalg.norm(dq)
 
 
 def test_rigid_phugoid_is_lanchester_with_the_tails_pitch_damping(rigid):
