@@ -7,6 +7,7 @@
 * The unloaded free structure: nine zero roots (the six rigid-body modes: three velocities, three rates
   with their three attitudes) and its free-free normal modes as +-i omega.
 * Symmetry: the longitudinal roots have no lateral content and the lateral ones no longitudinal.
+* The input matrix: thrust accelerates the aircraft at 1/m, the elevator trailing edge down pitches it down.
 """
 from dataclasses import replace
 
