@@ -676,16 +676,21 @@ def cmd_flutter(args) -> int:
 
 
 def cmd_launch(args) -> int:
-    from .ros.launcher import launch
+    from .ros import launcher
 
     if args.realtime_priority and args.pace != "realtime":
         return _error(f"launch: --realtime-priority applies to --pace realtime only (got --pace {args.pace})", EXIT_CONFIG)
     path, case = _load(args)  # validate the case (one clear line) before starting any process
-    return launch(str(path), pace=args.pace, duration=args.duration or 0.0, overrides=args.overrides,
-                  rate=args.rate, aero=args.aero, controller=args.controller, record=args.record, viz=args.viz,
-                  namespace=args.namespace, network=args.network, foxglove=args.foxglove,
-                  progress_every=args.progress, frame_names=args.frame_names,
-                  realtime_priority=args.realtime_priority)
+    code = launcher.launch(str(path), pace=args.pace, duration=args.duration or 0.0, overrides=args.overrides,
+                           rate=args.rate, aero=args.aero, controller=args.controller, record=args.record,
+                           viz=args.viz, namespace=args.namespace, network=args.network, foxglove=args.foxglove,
+                           progress_every=args.progress, frame_names=args.frame_names,
+                           realtime_priority=args.realtime_priority)
+    if launcher.left_open():  # interpreter teardown would wait on the participant that did not close
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 def cmd_schema(args) -> int:

@@ -22,6 +22,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -31,6 +32,30 @@ SOLVER_NAME = "strainbeam_solver"
 LAUNCH_NAME = "strainbeam_launch"  # the launcher's own probe node: it claims the namespace from the start
 CLAIM_WINDOW_S = 3.0  # s (wall) of discovery before deciding that no run holds the namespace
 EXIT_CONFIG, EXIT_INTERRUPTED = 2, 130
+CLOSE_WINDOW_S = 20.0  # s (wall) for the probe's DDS participant to close once the run is over
+_left_open = threading.Event()  # set when it did not: the process must then exit without waiting on it
+
+
+def close_within(close, window: float) -> bool:
+    """Call close() on a daemon thread; True if it returned within `window` s.  A DDS participant's teardown
+    can hang (its threads waiting on each other), and by then the run's result is known: it must not
+    keep the launcher running."""
+    done = threading.Event()
+
+    def run():
+        try:
+            close()
+        finally:
+            done.set()
+
+    threading.Thread(target=run, name="probe-close", daemon=True).start()
+    return done.wait(window)
+
+
+def left_open() -> bool:
+    """Whether the last launch's probe did not close in time (the CLI then exits without interpreter
+    teardown, which would wait on the same participant)."""
+    return _left_open.is_set()
 
 
 class NamespaceTaken(Exception):
@@ -280,7 +305,9 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         return max(codes) if codes else 0
     finally:
         stop(procs)
-        if probe is not None:
-            probe.close()
+        if probe is not None and not close_within(probe.close, CLOSE_WINDOW_S):
+            _left_open.set()
+            print(f"strainbeam: warning: launch: the launcher's DDS participant did not close within "
+                  f"{CLOSE_WINDOW_S:g} s; exiting without it", file=sys.stderr, flush=True)
         for s, h in old.items():
             signal.signal(s, h)

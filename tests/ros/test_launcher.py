@@ -84,3 +84,16 @@ def test_an_unwritable_record_folder_stops_the_run(tmp_path):
     pids = [int(x) for x in re.findall(r"pid (\d+)", out)]
     assert len(pids) == 2  # recorder and solver
     assert _all_gone(pids)
+
+
+def test_a_probe_that_does_not_close_does_not_keep_the_launcher_running():
+    # the DDS teardown of the launcher's own participant made to hang: the run's result still comes back
+    code = ("import sys, time; import strainbeam_ros.ros.launcher as L; from strainbeam_ros import cli; "
+            "L.CLOSE_WINDOW_S = 2.0; L.Probe.close = lambda self: time.sleep(3600); "
+            "sys.exit(cli.main(['launch', 'cantilever_1m', '--duration', '0.01', '--set', 'structure.elements=3']))")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(graph_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "stopped: exit codes [0]" in p.stdout, p.stdout
+    warn = [l for l in p.stderr.splitlines() if "did not close" in l]
+    assert len(warn) == 1 and warn[0].startswith("strainbeam: warning: launch:"), p.stderr
