@@ -14,14 +14,18 @@
   flexible wings differ further: Eq. 13's drag, 3-5 times the paper's, twists the bent wing nose up, the
   wash-in docs/trim.md finds on the conventional HALE).  Uncorrected, ours are 16-25 % above the rigid
   curve: the airfoil, not the structure.
+* `strainbeam modes helios --trim` runs: the heading root is zero and, the aircraft being symmetric, every
+  flight root is purely longitudinal or purely lateral.
 * Flight dynamics about trim: with Eq. 13's drag off, the rigid aircraft has a lightly damped phugoid
   below Lanchester's sqrt(2) g / U (its pitch damping adds to the path's inertia).
 """
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from strainbeam_ros.cli import main
 from strainbeam_ros.config import load_case, resolve_case_path
 from strainbeam_ros.core import flight_dynamics as fd
 from strainbeam_ros.core import structure as stc
@@ -145,3 +149,18 @@ def test_rigid_phugoid_without_drag_is_slower_than_lanchester():
     assert s.real < 0.0  # stable
     assert 0.1 * np.sqrt(2) * G / U < s.imag < np.sqrt(2) * G / U  # below Lanchester's 1.14 rad/s
     assert ph[0].longitudinal > 0.99
+
+
+def test_modes_about_trim_run_and_separate_by_symmetry(trims, capsys):
+    assert main(["modes", "helios", "--trim", "--json", "--count", "2"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    _, res, _ = trims[250.0]  # the case's default payload
+    assert out["pitch"] == pytest.approx(res.pitch, rel=1e-6) and out["speed_m_s"] == pytest.approx(U)
+    by = {}
+    for r in out["flight_roots"]:
+        by.setdefault(r["mode"], []).append(r)
+    assert abs(complex(by["heading"][0]["real"], by["heading"][0]["imag"])) < 1e-8
+    assert "Dutch roll" in by and "roll subsidence" in by and "spiral" in by
+    for r in out["flight_roots"]:
+        if r["mode"] != "heading":
+            assert min(r["longitudinal"], 1.0 - r["longitudinal"]) < 1e-6, r
