@@ -208,8 +208,9 @@ def roots(model: FlightModel) -> tuple[FlightRoot, ...]:
     def dof(j):
         return 2 if abs(s[j].imag) > flutter.OSCILLATORY else 1
 
-    # longitudinal: the phugoid the slowest oscillatory pair (the two slowest real roots where there is
-    # none); the short period the oscillatory pair above it with the most angle of attack (relative to
+    # longitudinal: the phugoid the slowest pair, oscillatory or two real roots (a slow flying wing's
+    # phugoid splits into a real pair slower than the first oscillatory root, which is then the inflow's
+    # lag coupled with heave); the short period the oscillatory pair above it with the most angle of attack (relative to
     # the speed's and the pitch's share, times the rigid-body share: a heave-pitch motion at nearly
     # constant speed), or the two real roots with the most where none oscillates; the rest, rigid-body
     # motion coupled with bending or the inflow's lags
@@ -220,7 +221,8 @@ def roots(model: FlightModel) -> tuple[FlightRoot, ...]:
     for j in flight_lon:
         labels[j] = "longitudinal"
     osc = [j for j in flight_lon if dof(j) == 2]
-    phugoid = osc[:1] if osc else flight_lon[:2]
+    real = [j for j in flight_lon if dof(j) == 1]
+    phugoid = osc[:1] if osc and (len(real) < 2 or abs(s[osc[0]]) < abs(s[real[1]])) else real[:2]
     for j in phugoid:
         labels[j] = "phugoid"
     slowest = max((abs(s[k]) for k in phugoid), default=0.0)
