@@ -161,6 +161,11 @@ def test_modes_about_trim_run_and_separate_by_symmetry(trims, capsys):
         by.setdefault(r["mode"], []).append(r)
     assert abs(complex(by["heading"][0]["real"], by["heading"][0]["imag"])) < 1e-8
     assert "Dutch roll" in by and "roll subsidence" in by and "spiral" in by
+    # with Eq. 13's drag the slow longitudinal motion is a real pair, one of them divergent: that pair is
+    # the phugoid, not the inflow-coupled heave root just above it
+    ph = sorted(complex(r["real"], r["imag"]).real for r in by["phugoid"])
+    assert len(ph) == 2 and all(abs(r["imag"]) < 1e-9 for r in by["phugoid"]), by["phugoid"]
+    assert ph[0] < 0.0 < ph[1]
     for r in out["flight_roots"]:
         if r["mode"] != "heading":
             assert min(r["longitudinal"], 1.0 - r["longitudinal"]) < 1e-6, r
