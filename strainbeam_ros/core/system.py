@@ -52,6 +52,7 @@ class Evaluation:
     beta: np.ndarray | None = None  # body velocities of this state
     C_BG: np.ndarray | None = None
     t: float = 0.0
+    P_B: np.ndarray | None = None  # B's position in G (a free flyer meets the gust and turbulence fields there)
     work: object = None  # step.s4_residual.Work of this state
     strips: object = None  # step.s3_aero.Strips of this state
     aero_inputs: object = None  # step.s3_aero.AeroInputs it was evaluated with
@@ -178,20 +179,22 @@ class BeamSystem:
         AI = self.aero_inputs(t, inputs)
         u = np.ascontiguousarray(u, float)
         C_BG = np.ascontiguousarray(pose.C_GB.T)
+        P_B = np.ascontiguousarray(pose.P_B, float)
         scale = s4_residual.evaluate(L, Sy, X, W, np.ascontiguousarray(q, float), np.ascontiguousarray(qd, float),
-                                     u, C_BG, dynamic, float(load_scale), Ae, AI, SA, float(t))
-        ev = self.evaluation_of(W, SA, dynamic, u, C_BG, t, AI)
+                                     u, C_BG, P_B, dynamic, float(load_scale), Ae, AI, SA, float(t))
+        ev = self.evaluation_of(W, SA, dynamic, u, C_BG, t, AI, P_B)
         if with_mass:
             object.__setattr__(ev, "M", self.mass_matrix(ev))
         return ev
 
-    def evaluation_of(self, W, SA, dynamic: bool, u, C_BG, t: float, AI=None) -> Evaluation:
+    def evaluation_of(self, W, SA, dynamic: bool, u, C_BG, t: float, AI=None, P_B=None) -> Evaluation:
         """The Evaluation whose state is in workspace W (and strips SA); W and SA become its own."""
         kin = stc.kinematics_of(self.asm, W, dynamic)
         aev = self.aero.evaluation_of(SA) if self.aero is not None else None
         return Evaluation(system=self, f=W.f, kin=kin, eps=W.eps.reshape(-1), eps_dot=W.eps_dot.reshape(-1),
                           aero=aev, force_scale=float(W.scal[0]), h_acc0=W.acc0.reshape(-1) if dynamic else None,
                           beta=np.asarray(u)[:self.n_body], C_BG=C_BG, t=t, work=W, strips=SA,
+                          P_B=np.zeros(3) if P_B is None else np.asarray(P_B, float),
                           aero_inputs=AI if AI is not None else self.aero_inputs(t, None))
 
     def aero_inputs(self, t: float, inputs: dict | None):
@@ -211,7 +214,8 @@ class BeamSystem:
         S = np.empty((n, n))
         AI = ev.aero_inputs if ev.aero_inputs is not None else self.aero_inputs(ev.t, None)
         iteration_matrix(L, Sy, ev.work, Ae, AI, ev.strips, float(gp), float(bp), float(ev.t),
-                         np.ascontiguousarray(ev.C_BG, float), S)
+                         np.ascontiguousarray(ev.C_BG, float),
+                         np.ascontiguousarray(ev.P_B if ev.P_B is not None else np.zeros(3), float), S)
         return S
 
     def mass_matrix(self, ev) -> np.ndarray:

@@ -211,7 +211,8 @@ class Outputs:
             x = np.concatenate([s.qdd, s.u_dot])
             acc = ev.h_acc0 + ev.h_accelerations(x) if ev.h_acc0 is not None else None
             lam = s.u[system.n_body:]
-            a["aero"] = (lam, am.loads(am.strip_motion(ev.kin, beta[:system.n_body], acc), lam, s.t, C.T, deflections))
+            a["aero"] = (lam, am.loads(am.strip_motion(ev.kin, beta[:system.n_body], acc), lam, s.t, C.T, deflections,
+                                       P_B=s.pose.P_B))
         return a
 
     def messages(self, s, ev, iterations: int, residual: float, deflections=None, thrust=None) -> list:

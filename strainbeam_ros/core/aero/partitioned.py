@@ -69,6 +69,9 @@ LOAD_WIDTH = 6  # force, moment
 # the loads are affine in the accelerations: only the other components bound the linearization error
 NONLINEAR_COLUMNS = np.r_[0:15, 18:21]
 FD_STEP = 1e-7  # forward-difference step, relative to max(|component|, 1)
+# B's position for the strip kernels: the partitioned coupling serves clamped wings only (FREE_FLIGHT_NODE),
+# whose B stays at G's origin
+_AT_G = np.zeros(3)
 # the predicted linearization point: cubic extrapolation from the last four accepted motions (measured on
 # the developed LCO against linear and quadratic: first-order load change r at the accepted motion
 # p50 4.6e-3 / 6.0e-4 / 1.9e-4, linearization error p50 1.8e-6 / 2.2e-8 / 2.6e-9)
@@ -171,7 +174,7 @@ def inflow_trial(model: AeroModel, base: InflowState, req: LoadRequest, params: 
     k3.inflow_step(model.kernel_arrays, model.kernel_inputs(req.t, req.deflections, req.wind),
                    np.ascontiguousarray(pack_motion(req.motion), float), base.lam.reshape(n, N),
                    base.lam_dot.reshape(n, N), base.a.reshape(n, N), np.array([req.dt, g, af, am]), float(req.t),
-                   np.ascontiguousarray(req.C_BG, float), S, lam, lam_dot, a)
+                   np.ascontiguousarray(req.C_BG, float), _AT_G, S, lam, lam_dot, a)
     return InflowState(req.step, req.t, lam.reshape(-1), lam_dot.reshape(-1), a.reshape(-1)), model.evaluation_of(S)
 
 
@@ -234,7 +237,7 @@ class InflowServer:
         k3.inflow_linearization(m.kernel_arrays, m.kernel_inputs(nxt.t, req.deflections, req.wind), p0,
                                 b.lam.reshape(n, N), b.lam_dot.reshape(n, N), b.a.reshape(n, N),
                                 np.array([dt, g, af, am]), float(nxt.t), np.ascontiguousarray(req.C_BG, float),
-                                FD_STEP, np.empty((n, LOAD_WIDTH)), np.empty((n, LOAD_WIDTH, MOTION_WIDTH)),
+                                _AT_G, FD_STEP, np.empty((n, LOAD_WIDTH)), np.empty((n, LOAD_WIDTH, MOTION_WIDTH)),
                                 np.empty((n, N)), np.empty((n, N)), np.empty((n, N)))
 
     def _base(self, req):
@@ -291,7 +294,7 @@ class InflowServer:
         k3.inflow_linearization(m.kernel_arrays, m.kernel_inputs(req.t, req.deflections, req.wind), p0,
                                 b.lam.reshape(n, N), b.lam_dot.reshape(n, N), b.a.reshape(n, N),
                                 np.array([req.dt, g, af, am]), float(req.t), np.ascontiguousarray(req.C_BG, float),
-                                FD_STEP, L0, J, lam, lam_dot, a)
+                                _AT_G, FD_STEP, L0, J, lam, lam_dot, a)
         self.trial = InflowState(req.step, req.t, lam.reshape(-1), lam_dot.reshape(-1), a.reshape(-1))
         self._lin = (req.step, p0, L0, J)
         return StripLoads(L0[:, :3], L0[:, 3:], J, p0, req.step, req.t, self.linearization_error)

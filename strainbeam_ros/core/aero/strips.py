@@ -172,13 +172,14 @@ class AeroModel:
         return StripMotion(R=S.R, p=S.p, v=S.v, omega=S.om, acc=S.acc, omega_dot=S.omd)
 
     def evaluate(self, k: stc.Kinematics, beta, lam, t, C_BG, acc0=None, dynamic=True,
-                 deflections: dict | None = None, wind=None) -> AeroEvaluation:
+                 deflections: dict | None = None, wind=None, P_B=None) -> AeroEvaluation:
         """Loads and inflow residual at zero accelerations.  `deflections` maps control-surface names
         to (delta, delta_dot) in rad, rad/s (clipped to the surface's limits); missing ones keep the
-        case's deflection."""
-        return self.loads(self.strip_motion(k, beta, acc0, dynamic), lam, t, C_BG, deflections, wind)
+        case's deflection.  P_B: B's position in G (None: G's origin, a clamped wing's)."""
+        return self.loads(self.strip_motion(k, beta, acc0, dynamic), lam, t, C_BG, deflections, wind, P_B)
 
-    def loads(self, m: StripMotion, lam, t, C_BG, deflections: dict | None = None, wind=None) -> AeroEvaluation:
+    def loads(self, m: StripMotion, lam, t, C_BG, deflections: dict | None = None, wind=None,
+              P_B=None) -> AeroEvaluation:
         """Eq. 13-16 per strip for a given strip motion and inflow state (the compiled stage 3).  With the
         motion's full accelerations the loads include the apparent mass and `inflow_residual` is Eq. 14
         without its A lambda_dot term; with zero accelerations they are the parts the monolithic step
@@ -189,7 +190,7 @@ class AeroModel:
             dst[...] = src
         lam = np.ascontiguousarray(lam, float).reshape(n, self.N)
         k3.strip_loads(self.kernel_arrays, self.kernel_inputs(t, deflections, wind), S, lam, float(t),
-                       np.ascontiguousarray(C_BG, float))
+                       np.ascontiguousarray(C_BG, float), np.zeros(3) if P_B is None else np.asarray(P_B, float))
         return self.evaluation_of(S)
 
     def evaluation_of(self, S) -> AeroEvaluation:

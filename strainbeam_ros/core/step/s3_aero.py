@@ -30,7 +30,8 @@ Aero = namedtuple("Aero", [
     "freestream",    # air speed past G along -G_y: U for a clamped wing; 0 in free flight, where the body's
                      # own velocity (beta, Eq. 17) makes the relative wind
     "A", "b_vec", "c_vec",              # Peters matrices (peters.inflow_matrices)
-    "gust",          # (3,) amplitude, length, start of the 1-cosine gust
+    "gust",          # (3,) amplitude, length, start of the 1-cosine gust (its front on the air-fixed
+                     # coordinate along the flight, see _section)
     "flap_mask",     # (nf, ns) bool
     "flap_T",        # (nf, 7) Theodorsen T1, T4, T7, T8, T10, T11, e (airfoil.flap_coefficient_row)
 ])
@@ -131,41 +132,53 @@ def _turbulence(AI, t):
 
 
 @njit(cache=True)
-def _air(Ae, AI, C_BG):
-    """Freestream along -G_y plus the commanded wind, and the up direction, in B."""
+def _air(Ae, AI, C_BG, P_B, t):
+    """Freestream along -G_y plus the commanded wind, the up direction and the flight direction G_y, in B,
+    and B's origin on the air-fixed coordinate along G_y: freestream t + P_B,y.  A clamped wing's air
+    streams past G (B = G, P_B = 0) at U; a free flyer's air is at rest in G and B's own position moves
+    it through the frozen gust and turbulence fields."""
     fr = np.empty(3)
     up = np.empty(3)
+    fw = np.empty(3)
     for i in range(3):
         fr[i] = C_BG[i, 0] * AI.wind[0] + C_BG[i, 1] * (AI.wind[1] - Ae.freestream) + C_BG[i, 2] * AI.wind[2]
         up[i] = C_BG[i, 2]
-    return fr, up
+        fw[i] = C_BG[i, 1]
+    return fr, up, fw, Ae.freestream * t + P_B[1]
 
 
 @njit(cache=True)
-def _section(Ae, AI, j, R, p, v, om, acc, omd, t, fr, up):
+def _section(Ae, AI, j, R, p, v, om, acc, omd, t, fr, up, fw, xb):
     """Strip j's motion relative to the air at (R, p, v, om, acc, omd): (y_dot, z_dot, alpha_dot, z_ddot,
-    alpha_ddot, w_dot), w_dot of Eq. 14 with the gust's and the turbulence's rates."""
+    alpha_ddot, w_dot), w_dot of Eq. 14 with the gust's and the turbulence's rates.  fw: G_y in B, xb: B's
+    origin on the air-fixed coordinate along G_y (_air)."""
     b, d, U = Ae.b[j], Ae.d[j], Ae.U
     g_amp, g_len, g_start = Ae.gust[0], Ae.gust[1], Ae.gust[2]
     Va0, Va1, Va2 = fr[0], fr[1], fr[2]
     Vd0 = Vd1 = Vd2 = 0.0
-    py = p[1]
+    # the station on the air-fixed coordinate along the flight and its rate: a clamped wing's is U t + y
+    # (the air moves past it); a free flyer's is its own G_y position, so the fields are met at the body's
+    # actual speed and path, not at U t
+    X = xb + fw[0] * p[0] + fw[1] * p[1] + fw[2] * p[2]
+    Xd = Ae.freestream + fw[0] * v[0] + fw[1] * v[1] + fw[2] * v[2]
     if g_amp != 0.0:
-        # 1-cosine gust whose front enters `start` ahead of B and travels aft with the flow
-        x = U * t - (g_start - py)
+        # 1-cosine gust frozen in the air, its front at X = start (`start` ahead of B at t = 0)
+        x = X - g_start
         if x >= 0.0 and x <= g_len:
             kk = 2.0 * np.pi / g_len
             wg = 0.5 * g_amp * (1.0 - np.cos(kk * x))
-            wgd = 0.5 * g_amp * kk * U * np.sin(kk * x)
+            wgd = 0.5 * g_amp * kk * Xd * np.sin(kk * x)
             Va0 += wg * up[0]
             Va1 += wg * up[1]
             Va2 += wg * up[2]
             Vd0, Vd1, Vd2 = wgd * up[0], wgd * up[1], wgd * up[2]
     if AI.turb.shape[0] > 0:
-        # frozen Dryden field convected aft: a station y ahead of B meets it y/U earlier
+        # frozen Dryden field: its samples are the air-fixed coordinate over U (a clamped station y ahead
+        # of B meets it y/U earlier); one-sided difference at the run's start as before
         h = AI.turb_dt
-        w = _turbulence(AI, t + py / U)
-        wr = (_turbulence(AI, t + 0.5 * h + py / U) - _turbulence(AI, max(t - 0.5 * h, 0.0) + py / U)) / h
+        tau = X / U
+        w = _turbulence(AI, tau)
+        wr = (_turbulence(AI, tau + 0.5 * h) - _turbulence(AI, tau - min(0.5 * h, max(t, 0.0)))) / h * (Xd / U)
         Va0 += w * up[0]
         Va1 += w * up[1]
         Va2 += w * up[2]
@@ -234,23 +247,23 @@ def _section_loads(Ae, AI, j, R, kin, lam_j, F, M, info, a1y, a1z):
 
 
 @njit(cache=True)
-def _strip(Ae, AI, j, R, p, v, om, acc, omd, lam_j, t, fr, up, F, M, rl, info, a1y, a1z):
+def _strip(Ae, AI, j, R, p, v, om, acc, omd, lam_j, t, fr, up, fw, xb, F, M, rl, info, a1y, a1z):
     """Eq. 13-16 and Eq. 14 (without A lambda_dot) of strip j at motion (R, p, v, om, acc, omd) and inflow
     lam_j (N,): per-length F, M (3,) in B, rl (N,); info = (y_dot, z_dot, alpha, lambda_0, lift)."""
-    kin = _section(Ae, AI, j, R, p, v, om, acc, omd, t, fr, up)
+    kin = _section(Ae, AI, j, R, p, v, om, acc, omd, t, fr, up, fw, xb)
     _section_loads(Ae, AI, j, R, kin, lam_j, F, M, info, a1y, a1z)
     _inflow_rows(Ae, j, kin, lam_j, rl)
 
 
 @njit(cache=True)
-def strip_loads(Ae, AI, S, lam, t, C_BG):
+def strip_loads(Ae, AI, S, lam, t, C_BG, P_B):
     """Update S.(ydot, zdot, alpha, lam0, lift, a1_y, a1_z, F, M, r_lam) given the motion in S, the inflow
-    lambda (ns, N), the time and B's attitude: Eq. 13-16 per strip, and Eq. 14 without A lambda_dot.
+    lambda (ns, N), the time and B's attitude and position in G: Eq. 13-16 per strip, and Eq. 14 without A lambda_dot.
     With zero accelerations in S these are the parts `linear_loads` completes."""
-    fr, up = _air(Ae, AI, C_BG)
+    fr, up, fw, xb = _air(Ae, AI, C_BG, P_B, t)
     info = np.empty(5)
     for j in range(Ae.n_strips):
-        _strip(Ae, AI, j, S.R[j], S.p[j], S.v[j], S.om[j], S.acc[j], S.omd[j], lam[j], t, fr, up,
+        _strip(Ae, AI, j, S.R[j], S.p[j], S.v[j], S.om[j], S.acc[j], S.omd[j], lam[j], t, fr, up, fw, xb,
                S.F[j], S.M[j], S.r_lam[j], info, S.a1_y[j], S.a1_z[j])
         S.ydot[j] = info[0]
         S.zdot[j] = info[1]
@@ -260,12 +273,12 @@ def strip_loads(Ae, AI, S, lam, t, C_BG):
 
 
 @njit(cache=True)
-def sensitivities(Ae, AI, S, lam, t, C_BG, D):
+def sensitivities(Ae, AI, S, lam, t, C_BG, P_B, D):
     """Update D (ns, 6 + N, 12): derivatives of each strip's (F, M, Eq. 14 rows) with respect to its frame's
     rotation theta (R -> exp(theta^) R), its position, velocity and angular velocity (3 each), by central
     differences of `_strip` (what the iteration matrix needs of the loads' dependence on the motion:
     the aerodynamic stiffness through the pitch of the section, and the damping)."""
-    fr, up = _air(Ae, AI, C_BG)
+    fr, up, fw, xb = _air(Ae, AI, C_BG, P_B, t)
     N = Ae.N
     info = np.empty(5)
     a1 = np.empty(3)
@@ -308,9 +321,9 @@ def sensitivities(Ae, AI, S, lam, t, C_BG, D):
                 else:
                     om[i] += e
                 if sgn == 0:
-                    _strip(Ae, AI, j, R, p, v, om, S.acc[j], S.omd[j], lam[j], t, fr, up, Fp, Mp, rp, info, a1, a2)
+                    _strip(Ae, AI, j, R, p, v, om, S.acc[j], S.omd[j], lam[j], t, fr, up, fw, xb, Fp, Mp, rp, info, a1, a2)
                 else:
-                    _strip(Ae, AI, j, R, p, v, om, S.acc[j], S.omd[j], lam[j], t, fr, up, Fm, Mm, rm, info, a1, a2)
+                    _strip(Ae, AI, j, R, p, v, om, S.acc[j], S.omd[j], lam[j], t, fr, up, fw, xb, Fm, Mm, rm, info, a1, a2)
             for k in range(3):
                 D[j, k, c] = (Fp[k] - Fm[k]) / (2.0 * hv)
                 D[j, 3 + k, c] = (Mp[k] - Mm[k]) / (2.0 * hv)
@@ -345,7 +358,7 @@ def _solve_small(S, r, x):
 
 
 @njit(cache=True)
-def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, L, lam, lamd, a, Sw, rw, rl, info,
+def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, fw, xb, L, lam, lamd, a, Sw, rw, rl, info,
                         F, M, a1, a2, mw):
     """Strip j advanced over one step at packed motion m (24,) from its committed inflow (lam_b, lamd_b, a_b):
     Eq. 14 solved for lambda_dot with the generalized-alpha recursion for first-order unknowns
@@ -367,7 +380,7 @@ def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, L, 
         omd[i] = m[_MWD + i]
     for n in range(N):
         lam[n] = lam_b[n] + h * (1.0 - g) * a_b[n] + h * g * (af * lamd_b[n] - am * a_b[n]) / (1.0 - am)
-    kin = _section(Ae, AI, j, R, p, v, om, acc, omd, t, fr, up)  # the motion is the same for both lambdas
+    kin = _section(Ae, AI, j, R, p, v, om, acc, omd, t, fr, up, fw, xb)  # the motion is the same for both lambdas
     _inflow_rows(Ae, j, kin, lam, rl)
     yb = gp * kin[0] / Ae.b[j]
     for n in range(N):
@@ -386,11 +399,11 @@ def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, L, 
 
 
 @njit(cache=True)
-def inflow_step(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, S, lam, lamd, a):
+def inflow_step(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, P_B, S, lam, lamd, a):
     """One trial of the aero side's step at strip motion m0 (ns, 24) from the committed inflow (lam_b, lamd_b,
     a_b) (ns, N): update lam, lamd, a (ns, N) (Eq. 14 with the generalized-alpha recursion, as
     inflow_linearization's unperturbed trial) and S (motion and every per-strip result at the new lambda)."""
-    fr, up = _air(Ae, AI, C_BG)
+    fr, up, fw, xb = _air(Ae, AI, C_BG, P_B, t)
     N = Ae.N
     Sw = np.empty((N, N))
     rw = np.empty(N)
@@ -403,7 +416,7 @@ def inflow_step(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, S, lam, lamd, a
     L = np.empty(6)
     mw = np.empty((8, 3))
     for j in range(Ae.n_strips):
-        _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, L, lam[j], lamd[j],
+        _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, fw, xb, L, lam[j], lamd[j],
                             a[j], Sw, rw, rl, info, F, M, a1, a2, mw)
         for r in range(3):
             for c in range(3):
@@ -415,16 +428,16 @@ def inflow_step(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, S, lam, lamd, a
             S.om[j, i] = m0[j, _MW + i]
             S.omd[j, i] = m0[j, _MWD + i]
     S.lam[:] = lam
-    strip_loads(Ae, AI, S, lam, t, C_BG)
+    strip_loads(Ae, AI, S, lam, t, C_BG, P_B)
 
 
 @njit(cache=True)
-def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, fd_step, L0, J, lam, lamd, a):
+def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, P_B, fd_step, L0, J, lam, lamd, a):
     """The aero side of the partitioned coupling: update L0 (ns, 6), the loads of a trial step at strip motion
     m0 (ns, 24) from the committed inflow (lam_b, lamd_b, a_b) (ns, N), J (ns, 6, 24) their derivatives with
     respect to the motion with the inflow's exact response included (forward differences, step
     fd_step max(|m|, 1) per component), and lam, lamd, a (ns, N) of that trial.  coeffs = (h, g, af, am)."""
-    fr, up = _air(Ae, AI, C_BG)
+    fr, up, fw, xb = _air(Ae, AI, C_BG, P_B, t)
     N = Ae.N
     Sw = np.empty((N, N))
     rw = np.empty(N)
@@ -443,7 +456,7 @@ def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, fd_ste
     # the loads depend on the position only through a gust or turbulence: those columns are zero otherwise
     moves = Ae.gust[0] != 0.0 or AI.turb.shape[0] > 0
     for j in range(Ae.n_strips):
-        _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, L0[j], lam[j], lamd[j],
+        _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, fw, xb, L0[j], lam[j], lamd[j],
                             a[j], Sw, rw, rl, info, F, M, a1, a2, mw)
         for c in range(24):
             if c >= _MP and c < _MP + 3 and not moves:
@@ -454,7 +467,7 @@ def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, fd_ste
                 mp[k] = m0[j, k]
             hc = fd_step * max(abs(m0[j, c]), 1.0)
             mp[c] += hc
-            _inflow_trial_strip(Ae, AI, j, mp, lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, Lp, lp, ldp, ap,
+            _inflow_trial_strip(Ae, AI, j, mp, lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, fw, xb, Lp, lp, ldp, ap,
                                 Sw, rw, rl, info, F, M, a1, a2, mw)
             for r in range(6):
                 J[j, r, c] = (Lp[r] - L0[j, r]) / hc

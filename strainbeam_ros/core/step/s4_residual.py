@@ -110,7 +110,7 @@ def _cross(a, b, out):
 
 
 @njit(cache=True)
-def evaluate(L, Sy, X, W, q, qd, u, C_BG, dynamic, load_scale, Ae, AI, SA, t):
+def evaluate(L, Sy, X, W, q, qd, u, C_BG, P_B, dynamic, load_scale, Ae, AI, SA, t):
     """Update the workspace W at a state: kinematics, h_dot, the h accelerations at zero x (J_dot eps_dot
     and the frame-rate terms of B's motion), and f = [T^T (J^T M_h (a0 - g) + K (eps - eps0) + C eps_dot
     - R_F); J_hb^T M_h (a0 - g) - R_B; Eq. 14 without A lambda_dot] (Eq. 8-12, 17); u = (beta, lambda).
@@ -195,7 +195,7 @@ def evaluate(L, Sy, X, W, q, qd, u, C_BG, dynamic, load_scale, Ae, AI, SA, t):
         else:
             lam = u[Sy.n_body:].reshape(Ae.n_strips, Ae.N)
             SA.lam[:] = lam
-            k3.strip_loads(Ae, AI, SA, lam, t, C_BG)
+            k3.strip_loads(Ae, AI, SA, lam, t, C_BG, P_B)
         k3.lump(Ae.strip_node, Ae.strip_length, SA.F, W.Fn)
         k3.lump(Ae.strip_node, Ae.strip_length, SA.M, W.Mn)
     wr = np.empty((Nn, 6))
@@ -334,7 +334,7 @@ def mass_matrix(L, Sy, W, out):
 
 
 @njit(cache=True)
-def iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t, C_BG, out):
+def iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t, C_BG, P_B, out):
     """Update out = d r / d x for the sub-iterations (generalized-alpha: dq/dx = b', dq_dot/dx = du/dx = g'):
     the columns of `linear` (mass, apparent mass, inflow rows) + g' C + b' K, and with aerodynamics the
     loads' and Eq. 14's dependence on the strips' pose and velocity (s3_aero.sensitivities: the
@@ -371,7 +371,7 @@ def iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t, C_BG, out):
                     D[s, r, 6 + c] = AI.lin_J[s, r, k3._MV + c]
                     D[s, r, 9 + c] = AI.lin_J[s, r, k3._MW + c]
     elif Ae.n_strips:
-        k3.sensitivities(Ae, AI, SA, SA.lam, t, C_BG, D)
+        k3.sensitivities(Ae, AI, SA, SA.lam, t, C_BG, P_B, D)
     for j in range(n):
         if j >= nqb:
             # an inflow rate moves nothing structural (no apparent mass): its column is A in its strip's block

@@ -132,7 +132,7 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
         if Sy.n_body:
             zeta1, P1 = advance_pose(zeta, P_B, u[0:6], u1[0:6], h)
         C_BG = quat_to_matrix(zeta1).T.copy()
-        fscale = k4.evaluate(L, Sy, X, W, q1, qd1, u1, C_BG, True, 1.0, Ae, AI, SA, t1)
+        fscale = k4.evaluate(L, Sy, X, W, q1, qd1, u1, C_BG, P1, True, 1.0, Ae, AI, SA, t1)
         if AI.lin_active:
             # the partitioned loads, linearized by the aero side about a motion: the predictor runs on
             # whatever it was given; an iterate that moved too far from it (first-order change above
@@ -151,7 +151,7 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
         if it == 1:
             scale_f = max(np.sqrt(nr), np.sqrt(nf), fscale, 1e-300)
         if stale:
-            k4.iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t1, C_BG, S)
+            k4.iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t1, C_BG, P1, S)
             invert(S, nq + Sy.n_body, Ae.N, Sinv)  # the inflow states (if any) follow q and beta
             stale = False
             fresh = True
