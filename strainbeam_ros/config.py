@@ -33,6 +33,7 @@ from .core.model import (
     STRAIN_NAMES,
     Aero,
     BodyInitial,
+    Control,
     ControlSurface,
     Case,
     DistributedLoad,
@@ -306,6 +307,12 @@ SCHEMA: Block = Block({
             "hinge": Leaf(type="number", exclusiveMinimum=0, exclusiveMaximum=1),
             "deflection": NUM, "min_deflection": NUM, "max_deflection": NUM,
         }, required=("name", "hinge"))),
+        # a named control driving several surfaces with gains (trailing edge down in B): ailerons, elevator
+        "controls": Items(Block({
+            "name": STR,
+            "surfaces": Items(Block({"surface": STR, "gain": NUM}, required=("surface",))),
+            "min_deflection": NUM, "max_deflection": NUM,
+        }, required=("name", "surfaces"))),
         "gust": Block({"amplitude": NUM, "length": POS, "start": NUM}),
         "turbulence": Block({"sigma": NONNEG, "length_scale": POS, "seed": INT0, "sample_dt": POS}),
         "tip_loss": BOOL,
@@ -1060,6 +1067,43 @@ class _V:
                                 f"sum of the other two ({_fmt(ev.sum() - ev.max())} kg m^2)")
         return tuple(tuple(float(x) for x in row) for row in I)
 
+    def controls(self, raw, surfaces: list) -> tuple:
+        """aero.controls: named links of control surfaces (their names share one namespace: a command's
+        JointState names either)."""
+        names = [cs.name for cs in surfaces]
+        out = []
+        for i, cr in enumerate(self.list_of(raw, "aero.controls")):
+            k = f"aero.controls.{i}"
+            cr = self.mapping(cr, k, SCHEMA["aero"]["controls"].sub)
+            name = self.string(cr["name"], f"{k}.name")
+            if name in names:
+                raise self.err(f"{k}.name", f"{name!r} already names a control surface or control")
+            names.append(name)
+            links = self.list_of(cr["surfaces"], f"{k}.surfaces")
+            if not links:
+                raise self.err(f"{k}.surfaces", "must list at least one control surface")
+            driven = []
+            for j, lr in enumerate(links):
+                kj = f"{k}.surfaces.{j}"
+                lr = self.mapping(lr, kj, SCHEMA["aero"]["controls"].sub["surfaces"].sub)
+                sname = self.string(lr["surface"], f"{kj}.surface")
+                idx = next((n for n, cs in enumerate(surfaces) if cs.name == sname), None)
+                if idx is None:
+                    raise self.err(f"{kj}.surface", f"no control surface named {sname!r} (aero.control_surfaces: "
+                                                    f"{', '.join(cs.name for cs in surfaces) or 'none'})")
+                if any(d == idx for d, _ in driven):
+                    raise self.err(f"{kj}.surface", f"control surface {sname!r} is already linked to {name!r}")
+                gain = self.number(lr.get("gain"), f"{kj}.gain", 1.0)
+                if gain == 0.0:
+                    raise self.err(f"{kj}.gain", "must not be 0 (leave the surface out)")
+                driven.append((idx, gain))
+            lo = self.number(cr.get("min_deflection"), f"{k}.min_deflection", -0.5)
+            hi = self.number(cr.get("max_deflection"), f"{k}.max_deflection", 0.5)
+            if hi <= lo:
+                raise self.err(f"{k}.max_deflection", f"must exceed min_deflection ({_fmt(lo)}), got {_fmt(hi)}")
+            out.append(Control(name, tuple(driven), lo, hi))
+        return tuple(out)
+
     def topic_name(self, raw, key: str, names: set, what: str, why: str = "") -> str:
         """A name that becomes a topic's last token (strain_gauges/<name>, loads/wrench/<name>): a ROS name
         token, unique among `names` (added to them)."""
@@ -1149,7 +1193,11 @@ class _V:
             if hi <= lo:
                 raise self.err(f"{k}.max_deflection", f"must exceed min_deflection ({_fmt(lo)}), got {_fmt(hi)}")
             dfl = self.number(cr.get("deflection"), f"{k}.deflection", 0.0, lo=lo, hi=hi)
-            surfaces.append(ControlSurface(self.string(cr["name"], f"{k}.name"), mi, s0, s1, hinge, dfl, lo, hi))
+            name = self.string(cr["name"], f"{k}.name")
+            if any(cs.name == name for cs in surfaces):
+                raise self.err(f"{k}.name", f"duplicate control surface name {name!r}")
+            surfaces.append(ControlSurface(name, mi, s0, s1, hinge, dfl, lo, hi))
+        controls = self.controls(raw.get("controls"), surfaces)
         gr = self.mapping(raw.get("gust"), "aero.gust", SCHEMA["aero"]["gust"])
         gust = Gust(amplitude=self.number(gr.get("amplitude"), "aero.gust.amplitude", 0.0),
                     length=self.number(gr.get("length"), "aero.gust.length", 10.0, positive=True),
@@ -1162,7 +1210,7 @@ class _V:
                           sample_dt=self.number(tr.get("sample_dt"), "aero.turbulence.sample_dt", 0.005,
                                                 positive=True))
         return Aero(speed=speed, density=rho, chord=chord, reference_axis=ref, members=tuple(lifting),
-                    inflow_states=N, control_surfaces=tuple(surfaces), gust=gust, turbulence=turb,
+                    inflow_states=N, control_surfaces=tuple(surfaces), controls=controls, gust=gust, turbulence=turb,
                     tip_loss=self.boolean(raw.get("tip_loss"), "aero.tip_loss", False),
                     wind_input=self.boolean(raw.get("wind_input"), "aero.wind_input", False),
                     planform=tuple(planform), drag=self.boolean(raw.get("drag"), "aero.drag", True))

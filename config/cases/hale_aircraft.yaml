@@ -7,7 +7,7 @@ name: hale_aircraft
 description: >-
   Patil, Hodges & Cesnik (2001) conventional HALE: 32 m wing of the HALE wing section (Table 5),
   10 m stiff tail boom, 5 m x 0.5 m horizontal tail with a full-span 25 % elevator, 2.5 m x 0.5 m
-  vertical tail, 50 kg payload at the wing root, an engine at the wing root; 20 km, free flight,
+  vertical tail with a full-span 25 % rudder, 25 % ailerons on the outer 4 m of each wing half, 50 kg payload at the wing root, an engine at the wing root; 20 km, free flight,
   gravity on.
 
 structure:
@@ -118,6 +118,20 @@ aero:
     # and `inputs` deflect them together (trailing edge down positive in each half's own w frame)
     - {name: elevator_right, member: htail_right, hinge: 0.75}
     - {name: elevator_left, member: htail_left, hinge: 0.75}
+    # our choice (the paper fixes no roll or yaw controls): 25 % chord ailerons on the outer quarter of each
+    # wing half (12 m to the tip, the four outer 1 m strips) and a full-span 25 % rudder on the vertical tail
+    - {name: aileron_right, member: wing_right, s_start: 12.0, hinge: 0.75}
+    - {name: aileron_left, member: wing_left, s_start: 12.0, hinge: 0.75}
+    - {name: rudder, member: vtail, hinge: 0.75}   # + : trailing edge toward +B_x (vtail's w_z = -B_x), so the
+                                                   #   tail's side force is along -B_x and the nose yaws right
+  controls:
+    # what control_surfaces/command names: gains are trailing edge down in B (the left halves are rolled by pi,
+    # so their own deflections take the opposite sign; docs/case_schema.md).  The trim deflects the elevator_*
+    # surfaces together, as `elevator` does: its trim value is `strainbeam trim`'s elevator.
+    - name: elevator                # + : both halves trailing edge down (nose down)
+      surfaces: [{surface: elevator_right, gain: 1.0}, {surface: elevator_left, gain: 1.0}]
+    - name: aileron                 # + : right trailing edge down, left up: the right wing rises (roll left,
+      surfaces: [{surface: aileron_right, gain: 1.0}, {surface: aileron_left, gain: -1.0}]   # negative about B_y)
 
 transient:
   duration: 1.0

@@ -227,6 +227,19 @@ class ControlSurface:
 
 
 @dataclass(frozen=True)
+class Control:
+    """A named control that drives several control surfaces at once (ailerons linked antisymmetrically, both
+    halves of an elevator): surface i deflects by gain_i times the control, trailing edge down in B positive
+    (a surface on a half whose section normal w_z points down, a left half rolled by pi, takes the opposite
+    sign in its own frame, as the trim's elevator does: aero.strips.down_sign)."""
+
+    name: str
+    surfaces: tuple[tuple[int, float], ...]  # (index into Aero.control_surfaces, gain)
+    min_deflection: float = -0.5  # rad, of the control (each surface is clipped to its own limits too)
+    max_deflection: float = 0.5
+
+
+@dataclass(frozen=True)
 class Gust:
     """Discrete 1-cosine vertical gust convected with the flow (none when amplitude = 0)."""
 
@@ -256,6 +269,7 @@ class Aero:
     members: tuple[int, ...] = (0,)
     inflow_states: int = 6  # Peters states per strip
     control_surfaces: tuple[ControlSurface, ...] = ()
+    controls: tuple[Control, ...] = ()  # named links of several surfaces, commanded like a surface
     gust: Gust = field(default_factory=Gust)
     turbulence: Turbulence = field(default_factory=Turbulence)
     # finite-span correction of each strip's loads, F = (2/pi) acos(exp(-(pi/2)(L - s)/b)), off by default

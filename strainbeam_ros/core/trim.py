@@ -25,6 +25,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import structure as stc
+from .aero.strips import down_sign
 from .model import Case
 from .solvers import SolverError
 from .system import BeamSystem, Pose
@@ -96,12 +97,7 @@ def controls(case: Case, asm: stc.Assembly, elevator: tuple[str, ...] | None = N
             raise TrimSetupError(f"no control surface named {n!r} (control surfaces: {', '.join(names) or 'none'})")
     if not chosen:
         raise TrimSetupError("no elevator: name a control surface elevator* (aero.control_surfaces) or give --elevator")
-    frames = asm.undeformed_frames()
-    signs = []
-    for n in chosen:
-        cs = aero.control_surfaces[names.index(n)]
-        wz = frames[asm.node_offsets[cs.member], :3, 2]
-        signs.append((n, 1.0 if wz[2] >= 0.0 else -1.0))
+    signs = [(n, down_sign(asm, aero.control_surfaces[names.index(n)].member)) for n in chosen]
     if not case.thrust:
         raise TrimSetupError("no engine: level flight needs thrust (loads.thrust)")
     engines = tuple((th.point_load, th.name, np.asarray(th.direction, float)) for th in case.thrust)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import kinematics, sensors, solvers
+from ..core.aero.strips import control_links, surface_deflections
 from ..core.thrust import scheduled
 from . import frames, messages
 
@@ -74,6 +75,7 @@ class Outputs:
         self.tip = system.asm.tip_node(case.tip_member)
         self.world, self.body = frames.frame_ids(frame_prefix, frame_names)
         self.embedded_aero = embedded_aero  # publish aero/state from the solver's own model (embedded mode)
+        self.control_links = control_links(system.asm, case.aero) if case.aero is not None else {}
         self._members = None  # (member names, node counts) of beam/state
         self._gauge_matrix = None  # noise-free readings = this @ eps (sensors.reading_matrix)
         self.marker_every = max(1, int(round(1.0 / (MARKER_RATE_HZ * case.transient.dt))))
@@ -99,15 +101,8 @@ class Outputs:
     def _surfaces(self, deflections) -> tuple:
         """(names, deflections rad, rates rad/s) the control surfaces hold: the commanded ones, the case's
         own deflection (clipped to its limits) for the others, as the aerodynamics applies them."""
-        names, pos, vel = [], [], []
-        for cs in self.case.aero.control_surfaces:
-            d, dd = cs.deflection, 0.0
-            if deflections and cs.name in deflections:
-                d, dd = deflections[cs.name]
-            names.append(cs.name)
-            pos.append(min(max(d, cs.min_deflection), cs.max_deflection))
-            vel.append(dd)
-        return names, pos, vel
+        d = surface_deflections(self.case.aero, self.control_links, deflections)
+        return [cs.name for cs in self.case.aero.control_surfaces], list(d[:, 0]), list(d[:, 1])
 
     def _engines(self, t: float, thrust) -> tuple:
         """(names, thrust N, rate N/s over the last step) of the engines: `thrust` = (applied, rate) of the

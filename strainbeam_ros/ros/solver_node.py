@@ -249,7 +249,9 @@ class SolverNode(Node):
         self.surfaces = {}
         self.lifting = []  # member names aero/state uses as frame ids
         if self.case.aero is not None:
-            self.surfaces = {c.name: (c.min_deflection, c.max_deflection) for c in self.case.aero.control_surfaces}
+            # a command names control surfaces or the case's controls (aero.controls), each within its limits
+            self.surfaces = {c.name: (c.min_deflection, c.max_deflection)
+                             for c in (*self.case.aero.control_surfaces, *self.case.aero.controls)}
             self.lifting = [self.case.structure.members[m].name for m in self.case.aero.members]
         self.world, self.body = frames.frame_ids(p["frame_prefix"], p["frame_names"])
         self.limits = self._limits()

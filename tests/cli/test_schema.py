@@ -250,6 +250,8 @@ def _full_tree() -> dict:
     tree["body"] = {}
     tree["outputs"] = {"tip_member": "wing"}
     tree["aero"]["planform"] = [{"member": "wing", "chord": 1.0, "reference_axis": 0.5}]
+    tree["aero"]["controls"] = [{"name": "roll", "surfaces": [{"surface": "flap", "gain": 1.0}],
+                                 "min_deflection": -0.2, "max_deflection": 0.2}]
     tree["structure"]["point_masses"] = [{"name": "pod", "member": "wing", "s": "tip", "mass": 2.0,
                                           "offset": [0.0, 0.1, 0.0], "inertia": [0.02, 0.01, 0.01]}]
     return tree

@@ -62,6 +62,47 @@ class AeroEvaluation:
     strip_moments: np.ndarray  # (n_strips, 3) per unit span, in B, N m/m
 
 
+def down_sign(asm: stc.Assembly, member: int) -> float:
+    """The sign of a surface's own deflection (trailing edge down in its w frame) that puts its trailing edge
+    down in B: -1 on a member whose undeformed section normal w_z points down (a left half rolled by pi),
+    +1 otherwise (a vertical surface, w_z level, keeps its own convention)."""
+    wz = asm.undeformed_frames()[asm.node_offsets[member], :3, 2]
+    return 1.0 if wz[2] >= 0.0 else -1.0
+
+
+def control_links(asm: stc.Assembly, aero: Aero) -> dict:
+    """aero.controls resolved on the structure: {control: (model.Control, ((surface index, gain in the
+    surface's own frame), ...))} (the case's gains are trailing edge down in B)."""
+    return {c.name: (c, tuple((i, g * down_sign(asm, aero.control_surfaces[i].member)) for i, g in c.surfaces))
+            for c in aero.controls}
+
+
+def surface_deflections(aero: Aero, links: dict, deflections: dict | None) -> np.ndarray:
+    """(n_surfaces, 2) delta, delta_dot of every control surface as the aerodynamics applies them, from
+    commands naming surfaces or controls (rad, rad/s): a surface driven by a commanded control takes the
+    sum of gain x control over those (each control clipped to its limits) instead of its own command or the
+    case's deflection; the rest their command or the case's deflection; every deflection clipped to its
+    surface's limits.  `links`: control_links."""
+    css = aero.control_surfaces
+    out = np.zeros((len(css), 2))
+    for f, cs in enumerate(css):
+        out[f] = deflections[cs.name] if deflections is not None and cs.name in deflections else (cs.deflection, 0.0)
+    if deflections:
+        driven = {}
+        for name, (c, ln) in links.items():
+            if name in deflections:
+                dc, dcd = deflections[name]
+                dc = min(max(dc, c.min_deflection), c.max_deflection)
+                for f, k in ln:
+                    d0, d1 = driven.get(f, (0.0, 0.0))
+                    driven[f] = (d0 + k * dc, d1 + k * dcd)
+        for f, d in driven.items():
+            out[f] = d
+    for f, cs in enumerate(css):
+        out[f, 0] = min(max(out[f, 0], cs.min_deflection), cs.max_deflection)
+    return out
+
+
 class AeroModel:
     def __init__(self, asm: stc.Assembly, aero: Aero):
         self.asm = asm
@@ -104,6 +145,7 @@ class AeroModel:
             on = np.nonzero((self.strip_member == cs.member) & (self.strip_s >= cs.s_start)
                             & (self.strip_s <= cs.s_end))[0]
             self.flap.append((on, cs))
+        self.controls = control_links(asm, aero)
 
     @property
     def n_states(self) -> int:
@@ -140,13 +182,9 @@ class AeroModel:
 
     def kernel_inputs(self, t: float, deflections: dict | None = None, wind=None) -> "k3.AeroInputs":
         """What stage 3 needs at time t: the wind (in G), the surfaces' clipped deflections and rates, and
-        the turbulence samples covering t (grown on demand, deterministic)."""
-        defl = np.zeros((len(self.flap), 2))
-        for f, (_, cs) in enumerate(self.flap):
-            delta, delta_dot = cs.deflection, 0.0
-            if deflections is not None and cs.name in deflections:
-                delta, delta_dot = deflections[cs.name]
-            defl[f] = (min(max(delta, cs.min_deflection), cs.max_deflection), delta_dot)
+        the turbulence samples covering t (grown on demand, deterministic).  `deflections` names surfaces
+        or controls (aero.controls, surface_deflections)."""
+        defl = surface_deflections(self.settings, self.controls, deflections)
         w = np.zeros(3) if wind is None else np.asarray(wind, float)
         tu = self.turbulence
         if tu is None:
