@@ -199,13 +199,17 @@ def initial(system: BeamSystem, case: Case) -> ga.State:
 
 
 def trajectory(system: BeamSystem, state: ga.State, dt: float, n_steps: int,
-               params: ga.AlphaParams) -> Iterator[tuple[ga.State, ga.StepInfo]]:
-    """Generator over steps; raises integrators.ConvergenceError where it stops."""
+               params: ga.AlphaParams, inputs_of: Callable[[ga.State], dict | None] | None = None
+               ) -> Iterator[tuple[ga.State, ga.StepInfo]]:
+    """Generator over steps; raises integrators.ConvergenceError where it stops.  `inputs_of(state)` gives
+    the inputs (integrators.generalized_alpha.step) held over the step from `state`: a controller sampling
+    the state at every step, as one in lock-step with the solver node does."""
     partitioned = hasattr(system, "provider")  # aero.partitioned.PartitionedSystem, imported only then
     if partitioned:
         from .aero.partitioned import commit, step_inputs
     for _ in range(n_steps):
-        inputs = step_inputs(None, state.index + 1, dt) if partitioned else None
+        inputs = inputs_of(state) if inputs_of is not None else None
+        inputs = step_inputs(inputs, state.index + 1, dt) if partitioned else inputs
         state, info = ga.step(system, state, dt, params, inputs)
         if partitioned:
             commit(system, state.index, state.t)
@@ -287,9 +291,11 @@ def _compiled_run(system) -> bool:
 
 def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: float | None = None,
              progress: Callable[[float], None] | None = None, record_nodes: bool = True,
-             on_step: Callable[[ga.State, ga.StepInfo | None], None] | None = None) -> TransientResult:
+             on_step: Callable[[ga.State, ga.StepInfo | None], None] | None = None,
+             inputs_of: Callable[[ga.State], dict | None] | None = None) -> TransientResult:
     """The transient loop.  `on_step(state, info)` sees every state (info None for the initial one),
-    e.g. to write it to a bag; an exception it raises stops the run.  Without `on_step` the steps run in
+    e.g. to write it to a bag; an exception it raises stops the run.  `inputs_of(state)` closes a loop:
+    the inputs held over the step from each state (trajectory).  Without either the steps run in
     compiled blocks (step.s6_run.run), `progress` being told between blocks."""
     tr = case.transient
     duration = tr.duration if duration is None else duration
@@ -336,16 +342,22 @@ def simulate(case: Case, system: BeamSystem, duration: float | None = None, dt: 
     if on_step is not None:
         on_step(s, None)
     try:
-        if on_step is None and _compiled_run(system):
+        if on_step is None and inputs_of is None and _compiled_run(system):
             _run_blocks(system, case, s, dt, n_steps, params, tip, ref, record_nodes, res, keep, progress,
                         duration, work.ws)
         else:
-            for s, info in trajectory(system, s, dt, n_steps, params):
+            held = {}
+
+            def inputs_held(state):
+                held["inputs"] = inputs_of(state)
+                return held["inputs"]
+
+            for s, info in trajectory(system, s, dt, n_steps, params, inputs_held if inputs_of else None):
                 res.steps += 1
                 ev = info.evaluation
                 if ev is None:
                     ev = system.evaluate(s.q, s.qd, s.u, s.pose, s.t, with_mass=False)
-                work.advance(s, ev, dt)
+                work.advance(s, ev, dt, held.get("inputs"))
                 if s.index % tr.output_every == 0:
                     record(s, info.iterations, ev)
                 if on_step is not None:
