@@ -90,6 +90,19 @@ def odometry(t: float, P_B: np.ndarray, C_GB: np.ndarray, v_G: np.ndarray, w_B: 
     return msg
 
 
+def body_state_from_odometry(msg) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """nav_msgs/Odometry as odometry() builds it -> (t s, P_B in G, C_GB (B -> G), v_B in B, omega_B in B), the
+    paper's axes (B_x right wing, B_y forward, B_z up): what a controller reads of the body."""
+    from ..core.rigid_body import quat_to_matrix
+
+    o = msg.pose.pose.orientation
+    R_ros = quat_to_matrix(np.array([o.w, o.x, o.y, o.z], float))
+    p, v, w = msg.pose.pose.position, msg.twist.twist.linear, msg.twist.twist.angular
+    return (stamp_ns(msg.header.stamp) * 1e-9, frames.vector_from_ros(np.array([p.x, p.y, p.z])),
+            frames.rotation_from_ros(R_ros), frames.vector_from_ros(np.array([v.x, v.y, v.z])),
+            frames.vector_from_ros(np.array([w.x, w.y, w.z])))
+
+
 def tf_message(t: float, parent: str, children, rows: np.ndarray):
     """tf2_msgs/TFMessage: one TransformStamped per child frame of `parent`; rows (n, 7) = translation
     (x, y, z) and rotation (qx, qy, qz, qw) of each child in the parent, REP-103 axes."""

@@ -630,6 +630,11 @@ class SolverNode(Node):
     def gauge_subscribers(self) -> int:
         return sum(p.get_subscription_count() for t, p in self.pubs.items() if t.startswith("strain_gauges"))
 
+    def controller_inputs(self) -> int:
+        """Subscribers on what a controller reads: the gauges (strain feedback) and body/odom (attitude hold)."""
+        odom = self.pubs.get("body/odom")
+        return self.gauge_subscribers() + (odom.get_subscription_count() if odom is not None else 0)
+
     def advance_on_command(self):
         """Lock-step with a controller: at the start of every control period wait for the command
         stamped with the current sim time (the controller's answer to this state), at most
@@ -747,7 +752,7 @@ def run(node: SolverNode):
         deadline = time.monotonic() + p["aero_startup_timeout"]
         topic = node.resolve_topic_name("control_surfaces/command")
         while rclpy.ok() and time.monotonic() < deadline and not (
-                node.count_publishers(topic) > 0 and node.gauge_subscribers() > 0):
+                node.count_publishers(topic) > 0 and node.controller_inputs() > 0):
             rclpy.spin_once(node, timeout_sec=0.05)
     # the step's machine code, loaded now rather than inside the first (paced) step
     ga.load_compiled_step(node.system, node.state, node.dt, node.alpha)
