@@ -10,8 +10,10 @@ same entities:
     world/beam               LineStrips3D: one segment per half element, coloured by the strain
     world/beam/nodes         Points3D labelled member[i];  world/beam/tip  the tip, labelled
     world/gauges             Points3D at the case's gauges, labelled with their names
-    world/wing, world/surfaces/<name>   leading/trailing edge, flap outlines at their deflection (case aero)
+    world/wing, world/surfaces/<name>   leading/trailing edge of every lifting member, flap outlines at their
+                             deflection (case aero)
     world/body               Transform3D of the body frame (body/odom) with its axes
+    world/path               LineStrips3D: the body's path up to each sample (io/trail.py: at most 500 points)
     world/aero/lift          Arrows3D: lift per strip (scaled), perpendicular to the relative wind
     world/loads              Arrows3D: loads/external forces at their stations
     plots/tip/{x,y,z}        tip displacement, m
@@ -31,6 +33,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from . import beam_run as br
+from .trail import Trail
 
 APP_ID = "strainbeam"
 TIMELINE = "sim_time"
@@ -40,7 +43,7 @@ STRAIN_DEFAULT = "kappa_y"
 _CMAP = np.array([[59, 76, 192], [141, 176, 254], [221, 221, 221], [244, 154, 123], [180, 4, 38]], float)
 COLORS = {"x": (230, 80, 80), "y": (90, 200, 90), "z": (80, 140, 255), "gauge": (255, 210, 40),
           "node": (200, 200, 200), "tip": (255, 255, 255), "lift": (80, 220, 120), "load": (255, 120, 40),
-          "wing": (150, 150, 150), "surface": (255, 150, 40)}
+          "wing": (150, 150, 150), "surface": (255, 150, 40), "path": (0, 205, 230)}
 SERIES = ((255, 210, 40), (80, 200, 255), (240, 90, 170), (140, 230, 90), (255, 140, 40), (170, 130, 255))
 
 
@@ -96,6 +99,7 @@ class Scene:
     surface_names: list[str] = field(default_factory=list)
     aero_members: list[str] = field(default_factory=list)
     eye: tuple | None = None  # (camera position, look target) of the 3-D view, world frame
+    trail: Trail = field(default_factory=Trail)  # the body's path so far (log_body)
 
     # ---------------------------------------------------------------- set-up
 
@@ -256,14 +260,13 @@ class Scene:
             _, wy, _ = br.section_axes(run.quats[:, off:off + n])
             le, te = p + a * c * wy, p - (1 - a) * c * wy
             outlines.append(np.concatenate([le, te[:, ::-1], le[:, :1]], axis=1))  # closed outline
-        L = outlines[0].shape[1]
-        if all(o.shape[1] == L for o in outlines):
-            strips = np.stack(outlines, axis=1)  # (T, M, L, 3)
-            rec.send_columns("world/wing", indexes=_time(t), columns=rr.LineStrips3D.columns(
-                strips=strips.reshape(-1, L, 3), colors=np.tile(np.array([*COLORS["wing"], 255], np.uint8),
-                                                               (strips.shape[0] * strips.shape[1], 1)),
-                radii=np.full(strips.shape[0] * strips.shape[1], 0.002 * self.span, np.float32),
-            ).partition(lengths=np.full(T, len(outlines))))
+        # one outline per lifting member at each sample (an aircraft's members have their own node counts)
+        M = len(outlines)
+        strips = [o[k] for k in range(T) for o in outlines]
+        rec.send_columns("world/wing", indexes=_time(t), columns=rr.LineStrips3D.columns(
+            strips=strips, colors=np.tile(np.array([*COLORS["wing"], 255], np.uint8), (T * M, 1)),
+            radii=np.full(T * M, 0.002 * self.span, np.float32),
+        ).partition(lengths=np.full(T, M)))
         for cs in case.aero.control_surfaces:
             c, a = case.aero.chord_of(cs.member), case.aero.reference_axis_of(cs.member)
             off = self.offsets[cs.member]
@@ -281,8 +284,18 @@ class Scene:
                 radii=np.full(T, 0.004 * self.span, np.float32)))
 
     def log_body(self, rec, t, position, quat) -> None:
+        """The body frame and its path (samples in time order, live or the whole run at once)."""
+        position = np.asarray(position, float)
         rec.send_columns("world/body", indexes=_time(t), columns=rr.Transform3D.columns(
-            translation=np.asarray(position, float), quaternion=np.asarray(quat, float)))
+            translation=position, quaternion=np.asarray(quat, float)))
+        paths = []
+        for tk, p in zip(np.asarray(t, float), position):
+            self.trail.add(float(tk), p)
+            paths.append(self.trail.points())
+        n = len(paths)
+        rec.send_columns("world/path", indexes=_time(t), columns=rr.LineStrips3D.columns(
+            strips=paths, colors=np.tile(np.array([*COLORS["path"], 255], np.uint8), (n, 1)),
+            radii=np.full(n, 0.003 * self.span, np.float32)))
 
     def log_gauges(self, rec, t, names, strain) -> None:
         """Gauge readings (T, G), strain -> microstrain series."""

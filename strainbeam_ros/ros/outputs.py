@@ -12,6 +12,7 @@ import numpy as np
 from ..core import kinematics, sensors, solvers
 from ..core.aero.strips import control_links, surface_deflections
 from ..core.thrust import scheduled
+from ..io.trail import Trail
 from . import frames, messages
 
 # topic -> message type, for every topic a run publishes (strain_gauges/<name> added per gauge)
@@ -76,6 +77,7 @@ class Outputs:
         self.world, self.body = frames.frame_ids(frame_prefix, frame_names)
         self.embedded_aero = embedded_aero  # publish aero/state from the solver's own model (embedded mode)
         self.control_links = control_links(system.asm, case.aero) if case.aero is not None else {}
+        self.path = Trail()  # the body's positions in the world frame (beam/markers' body_path)
         self._members = None  # (member names, node counts) of beam/state
         self._gauge_matrix = None  # noise-free readings = this @ eps (sensors.reading_matrix)
         self.marker_every = max(1, int(round(1.0 / (MARKER_RATE_HZ * case.transient.dt))))
@@ -85,6 +87,7 @@ class Outputs:
         self.gauge_state = sensors.GaugeBank.init_state(self.case.gauges, t0)
         self.gauge_output = None
         self.static_due = True  # tf_static goes out with the first state after a (re)start
+        self.path.reset()
 
     @property
     def member_frames(self) -> tuple:
@@ -118,8 +121,9 @@ class Outputs:
         """beam/markers' content (messages.marker_array_cdr tuples), REP-103 axes in the world frame:
         each member's reference line coloured by its bending strain (|kappa| of the node's element over
         the largest in the message: blue 0 to red 1), the lifting members' surfaces (leading and trailing
-        edge at every node, along w_y), the gauges (yellow) and, where this process has the strip loads,
-        the aerodynamic force per strip (green lines, the largest drawn 10 % of the span long)."""
+        edge at every node, along w_y), the gauges (yellow), where this process has the strip loads,
+        the aerodynamic force per strip (green lines, the largest drawn 10 % of the span long), and for a
+        free body the path of B's origin since the start (cyan, io/trail.py: at most 500 points)."""
         asm = self.system.asm
         P = frames.vector_to_ros(a["nodes_G"])
         wy = frames.vector_to_ros(a["R_G"][:, :, 1])
@@ -165,6 +169,10 @@ class Outputs:
             seg = np.stack([start, start + (0.1 * span / big) * F], axis=1).reshape(-1, 3)
             out.append(("lift", 0, messages.MARKER_LINE_LIST, (0.005 * span, 0.0, 0.0), (0.1, 0.8, 0.1, 1.0), seg,
                         None))
+        path = self.path.points()
+        if self.system.n_body and len(path) >= 2:
+            out.append(("body_path", 0, messages.MARKER_LINE_STRIP, (0.005 * span, 0.0, 0.0), (0.0, 0.8, 0.9, 1.0),
+                        path, None))
         return out
 
     def _latched(self) -> bool:
@@ -200,6 +208,8 @@ class Outputs:
         omega = kinematics.angular_rate(G[:, 0:3, 0:3], hd[:, 1:4])
         vel = hd[:, 0] + beta[0:3] + np.cross(beta[3:6], G[:, 0:3, 3])
         a = dict(ev=ev, nodes_G=nodes_G, R_G=R_G, C=C, beta=beta, vel_G=vel @ C.T, omega_G=(omega + beta[3:6]) @ C.T)
+        if system.n_body:
+            self.path.add(s.t, frames.vector_to_ros(s.pose.P_B))
         if self.embedded_aero is not None:
             am = self.embedded_aero
             # loads at the step's accelerations (apparent mass included), as the aero node reports them

@@ -67,3 +67,26 @@ def test_joint_state_commands_are_validated():
     for bad in (-0.15, 0.35):
         with pytest.raises(messages.CommandError):
             messages.deflections_from_joint_state(JointState(name=["flap"], position=[bad]), asym)
+
+
+def test_body_state_from_odometry_inverts_odometry_and_rep103_pitch_is_nose_down():
+    from strainbeam_ros.control import attitude_hold as ah
+    from strainbeam_ros.core import trim as tr
+    from strainbeam_ros.core.rigid_body import quat_to_matrix
+
+    theta, q = 0.1, 0.2  # nose up, pitching up (about B_x, the right wing)
+    zeta, v_B = tr.level_flight(theta, 25.0)
+    C = quat_to_matrix(zeta)
+    P, w = np.array([1.0, 2.0, 3.0]), np.array([q, 0.03, -0.04])
+    msg = messages.odometry(1.25, P, C, C @ v_B, w, "world", "body")
+    o = msg.pose.pose.orientation
+    # REP-103: pitch about y (left) positive is nose down, so the paper's nose-up theta reads negative
+    assert np.arcsin(2 * (o.w * o.y - o.z * o.x)) == pytest.approx(-theta, abs=1e-12)
+    assert msg.twist.twist.angular.y == pytest.approx(-q, abs=1e-15)
+    t, P1, C1, v1, w1 = messages.body_state_from_odometry(msg)
+    assert t == 1.25
+    np.testing.assert_allclose(P1, P, atol=1e-15)
+    np.testing.assert_allclose(C1, C, atol=1e-15)
+    np.testing.assert_allclose(v1, v_B, atol=1e-13)
+    np.testing.assert_allclose(w1, w, atol=1e-15)
+    assert ah.pitch(C1) == pytest.approx(theta, abs=1e-15)
