@@ -184,8 +184,9 @@ def _add_launch(sub):
     sp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     sp.add_argument("--aero", choices=("node", "embedded"), default="node",
                     help="inflow states in the aero node's own process (default) or in the solver's")
-    sp.add_argument("--controller", action="store_true",
-                    help="also start the example strain-feedback controller (lock-step waits for its commands)")
+    sp.add_argument("--controller", nargs="?", const="strain", default=None, choices=("strain", "attitude"),
+                    help="also start an example controller (lock-step waits for its commands): strain (the default)"
+                         " the strain-feedback flap controller, attitude the aircraft's pitch-attitude hold")
     sp.add_argument("--record", default=None, metavar="DIR", help="record every topic into a bag folder DIR")
     sp.add_argument("--viz", action="store_true", help="stream the run to a rerun viewer (live bridge)")
     sp.add_argument("--namespace", type=_namespace, default=None, metavar="NAME",

@@ -100,6 +100,7 @@ class Scene:
     aero_members: list[str] = field(default_factory=list)
     eye: tuple | None = None  # (camera position, look target) of the 3-D view, world frame
     trail: Trail = field(default_factory=Trail)  # the body's path so far (log_body)
+    _links: dict | None = None  # the case's controls on its structure (surface_deflections)
 
     # ---------------------------------------------------------------- set-up
 
@@ -151,6 +152,25 @@ class Scene:
             out.append(e0 + np.arange(n - 1) // 2)
             e0 += (n - 1) // 2
         return np.concatenate(out) if out else np.zeros(0, int)
+
+    def surface_deflections(self, commands: dict) -> dict:
+        """{surface: (T,) rad} the aerodynamics applies, from commands {surface or control (aero.controls):
+        (T,) rad, NaN before the first} (core.aero.strips.surface_deflections: a control drives its
+        surfaces with its gains; an uncommanded surface keeps the case's deflection)."""
+        from ..core import structure as stc
+        from ..core.aero.strips import control_links, surface_deflections
+
+        aero = self.case.aero
+        if not commands:
+            return {}
+        if self._links is None:
+            self._links = control_links(stc.assemble(self.case), aero) if aero.controls else {}
+        T = len(next(iter(commands.values())))
+        out = np.empty((T, len(aero.control_surfaces)))
+        for k in range(T):
+            now = {n: (float(v[k]), 0.0) for n, v in commands.items() if not np.isnan(v[k])}
+            out[k] = surface_deflections(aero, self._links, now)[:, 0]
+        return {cs.name: out[:, i] for i, cs in enumerate(aero.control_surfaces)}
 
     def _segment_nodes(self) -> tuple[np.ndarray, np.ndarray]:
         a = np.concatenate([off + np.arange(n - 1) for off, n in zip(self.offsets, self.member_node_counts)])
@@ -455,9 +475,7 @@ def convert(run: br.BeamRun, rec: rr.RecordingStream, scene: Scene | None = None
         before = t < run.surfaces.t[0] - 1e-12  # no command yet: the case's default deflection
         defl = {n: np.where(before, np.nan, held[:, k]) for k, n in enumerate(run.surfaces.names)}
         if sc.case is not None and sc.case.aero is not None:
-            for cs in sc.case.aero.control_surfaces:
-                if cs.name in defl:
-                    defl[cs.name] = np.where(np.isnan(defl[cs.name]), cs.deflection, defl[cs.name])
+            defl = sc.surface_deflections(defl)
     sc.log_beam(rec, t, run.positions, run.quats, run.strain, defl, body)
     if run.gauges is not None:
         sc.log_gauges(rec, run.gauges.t, run.gauges.names, run.gauges.strain)

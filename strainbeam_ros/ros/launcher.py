@@ -172,8 +172,22 @@ def stop(procs, grace: float = 10.0) -> None:
             time.sleep(0.05)
 
 
+CONTROLLERS = ("strain", "attitude")  # --controller: the examples in the loop
+
+
+def controller_node(kind, common: dict) -> tuple[str, str, dict]:
+    """(name, module, params) of the example controller `kind` (True: "strain"): the strain-feedback flap
+    controller, or the aircraft's pitch-attitude hold (on the run's case and overrides, for its trim)."""
+    kind = "strain" if kind is True else kind
+    if kind == "strain":
+        return ("controller", "strainbeam_ros.ros.controller_node", {})
+    if kind == "attitude":
+        return ("attitude_hold", "strainbeam_ros.ros.attitude_hold_node", dict(common))
+    raise ValueError(f"unknown controller {kind!r} (one of {', '.join(CONTROLLERS)})")
+
+
 def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), rate: float = 1.0,
-           out=sys.stdout, aero: str = "node", controller: bool = False, record: str | None = None,
+           out=sys.stdout, aero: str = "node", controller: bool | str = False, record: str | None = None,
            viz: bool = False, extra_nodes=(), namespace: str | None = None, network: bool = False,
            foxglove: int | None = None, progress_every: float | None = None, frame_names: str = "world",
            realtime_priority: int = 0) -> int:
@@ -207,7 +221,11 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         nodes.append(("foxglove_bridge", "strainbeam_ros.ros.foxglove_bridge", {"port": int(foxglove)}))
     if controller:
         params["lockstep_trigger"] = "command"
-        nodes.append(("controller", "strainbeam_ros.ros.controller_node", {}))
+        nodes.append(controller_node(controller, common))
+        if controller == "attitude":
+            # the hold trims the case and designs its gains on the linearization before it listens: up to a
+            # minute on the full mesh, which the solver waits out before its first period
+            params["aero_startup_timeout"] = 600.0
     # the real-time loop's two processes (the solver, and the aero node it waits for inside a step)
     fifo = {"realtime_priority": int(realtime_priority)} if realtime_priority and pace == "realtime" else {}
     params.update(fifo)

@@ -229,8 +229,9 @@ class RerunBridge(Node):
                         np.stack([r["body"]["quat"] if r["body"] else np.array([0, 0, 0, 1.0]) for r in rows]))
             defl = {}
             if self.case is not None and self.case.aero is not None:
-                for cs in self.case.aero.control_surfaces:
-                    defl[cs.name] = np.array([r["deflections"].get(cs.name, cs.deflection) for r in rows])
+                named = {n for r in rows for n in r["deflections"]}
+                defl = sc.surface_deflections({n: np.array([r["deflections"].get(n, np.nan) for r in rows])
+                                               for n in named})
             sc.log_beam(rec, t, pos, quat, strain, defl, body)
             if any(r["loads"] is not None for r in rows):
                 sc.log_loads(rec, t, pos, quat, [r["loads"] for r in rows])

@@ -110,3 +110,18 @@ def test_the_trail_stays_bounded_evenly_spaced_and_ends_at_the_newest():
         assert np.all(d == d[0]) if len(d) else True
     tr_.add(0.0, [5.0, 0.0, 0.0])  # a rewind starts over
     np.testing.assert_array_equal(tr_.points(), [[5.0, 0.0, 0.0]])
+
+
+def test_the_view_draws_the_surfaces_a_control_drives(flight):
+    case, _, _, _ = flight
+    sc = rv.Scene.for_beam(["a"], [3], [0.0, 0.5, 1.0], case)
+    nan = np.nan
+    d = sc.surface_deflections({"aileron": np.array([nan, 0.1, 0.9]), "rudder": np.array([0.05, 0.05, nan])})
+    # before its first command a surface keeps the case's deflection; the aileron control drives both
+    # halves (the left one's own deflection of the same sign: it flies rolled by pi); the limits clip
+    np.testing.assert_allclose(d["aileron_right"], [0.0, 0.1, 0.5])
+    np.testing.assert_allclose(d["aileron_left"], [0.0, 0.1, 0.5])
+    np.testing.assert_allclose(d["rudder"], [0.05, 0.05, 0.0])
+    trimmed = {cs.name: cs.deflection for cs in case.aero.control_surfaces}
+    np.testing.assert_allclose(d["elevator_right"], trimmed["elevator_right"])
+    assert sc.surface_deflections({}) == {}

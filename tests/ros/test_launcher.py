@@ -84,3 +84,19 @@ def test_an_unwritable_record_folder_stops_the_run(tmp_path):
     pids = [int(x) for x in re.findall(r"pid (\d+)", out)]
     assert len(pids) == 2  # recorder and solver
     assert _all_gone(pids)
+
+
+def test_controller_choice_picks_the_example_node_and_hands_the_hold_the_runs_case():
+    from strainbeam_ros.cli import build_parser
+    from strainbeam_ros.ros import launcher
+
+    common = {"case": "hale_aircraft", "overrides": "['transient.initial=trim']"}
+    assert launcher.controller_node(True, common) == ("controller", "strainbeam_ros.ros.controller_node", {})
+    name, module, params = launcher.controller_node("attitude", common)
+    assert module == "strainbeam_ros.ros.attitude_hold_node" and params == common and params is not common
+    with pytest.raises(ValueError, match="unknown controller"):
+        launcher.controller_node("pid", common)
+    p = build_parser()
+    assert p.parse_args(["launch", "hale_wing_flap", "--controller"]).controller == "strain"
+    assert p.parse_args(["launch", "hale_aircraft", "--controller", "attitude"]).controller == "attitude"
+    assert p.parse_args(["launch", "hale_wing_flap"]).controller is None
