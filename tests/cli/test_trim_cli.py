@@ -23,7 +23,7 @@ def test_trim_json_reports_a_balanced_level_flight(capsys):
     (["trim", "hale_aircraft", "--speed", "-1"], 2, "argument --speed: must be a positive speed"),
     (["trim", "hale_aircraft", "--speed", "nan"], 2, "argument --speed: must be a positive speed"),
     (["trim", "hale_aircraft", "--speed", "fast"], 2, "argument --speed: expected a speed in m/s"),
-    (["trim", "hale_aircraft", "--elevator", "rudder"], 2, "no control surface named 'rudder'"),
+    (["trim", "hale_aircraft", "--elevator", "canard"], 2, "no control surface named 'canard'"),
     (["trim", "hale_wing_aero"], 2, "trim needs a free-flying structure"),
     (["trim", "hale_aircraft", "--speed", "12"], 3, "beyond its limits"),
 ])
