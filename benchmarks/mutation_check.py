@@ -214,6 +214,19 @@ MUTANTS = (
            "p = frames.vector_to_ros(positions_G).tolist()",
            "p = np.asarray(positions_G, float).tolist()",
            (FRAMES, REP103), "PoseArray positions left in the paper's axes"),
+    # --- issue 12, item 8: the aircraft in the loop -------------------------------------------------
+    Mutant("A01", "strainbeam_ros/core/step/s3_aero.py",
+           "X = xb + fw[0] * p[0] + fw[1] * p[1] + fw[2] * p[2]",
+           "X = U * t + p[1]",
+           (T + "core/aero/test_free_flight_gust.py",), "a free flyer meets the gust at U t, not where it flies"),
+    Mutant("A02", "strainbeam_ros/core/aero/strips.py",
+           "return 1.0 if wz[2] >= 0.0 else -1.0",
+           "return 1.0",
+           (T + "core/test_controls.py",), "a left half's control gain without its rolled-by-pi sign"),
+    Mutant("A03", "strainbeam_ros/control/attitude_hold.py",
+           "d = g.k_theta * (theta - trim.pitch) + g.k_q * q",
+           "d = g.k_theta * (theta - trim.pitch) - g.k_q * q",
+           (T + "core/test_attitude_hold.py",), "pitch-rate feedback with the wrong sign"),
 )
 
 
