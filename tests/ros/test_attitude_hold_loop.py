@@ -5,6 +5,7 @@ same harness with the node disabled: the trim's elevator at the same instants), 
 (control/attitude_hold.fly: the same law sampling the same states through core.solvers.simulate) to round-off:
 the same commands at the same stamps, the same attitudes."""
 import os
+import time
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from ros_required import require_ros  # noqa: E402
 rclpy = require_ros()
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseArray  # noqa: E402
+from rclpy.event_handler import SubscriptionEventCallbacks  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
@@ -37,7 +39,9 @@ def _pitch_of(pose) -> float:
     return ah.pitch(frames.rotation_from_ros(quat_to_matrix(np.array([o.w, o.x, o.y, o.z]))))
 
 
-def _loop(enabled: bool):
+def _loop(enabled: bool, meanwhile=lambda: None):
+    """One run over DDS: (pitch by stamp, commands by stamp, the last diagnostics, what `meanwhile` gave: it
+    runs once the controller is started, while it starts up)."""
     domain = graph_domain()
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     ctx = rclpy.Context()
@@ -54,20 +58,28 @@ def _loop(enabled: bool):
         # the probe reads beam/poses, not body/odom: the solver starts once a controller listens there
         node.create_subscription(PoseArray, "beam/poses", lambda m: pitch.__setitem__(ns(m.header.stamp),
                                                                                    _pitch_of(m.poses[0])), qos)
+        matched = []
         node.create_subscription(JointState, "control_surfaces/command", lambda m: cmds.__setitem__(
-            ns(m.header.stamp), (list(m.name), list(m.position))), qos)
+            ns(m.header.stamp), (list(m.name), list(m.position))), qos,
+            event_callbacks=SubscriptionEventCallbacks(matched=lambda info: matched.append(info.current_count)))
         node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, qos)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         procs.append(spawn(domain, "attitude_hold_node", "case:=hale_aircraft", OVERRIDES,
                            f"enabled:={str(enabled).lower()}"))
+        extra = meanwhile()
+        # the probe hears the node's first command (stamped t = 0) only if it is matched before the solver runs
+        t_end = time.monotonic() + 600
+        while not (matched and matched[-1] > 0) and time.monotonic() < t_end and procs[0].poll() is None:
+            ex.spin_once(timeout_sec=0.05)
+        assert matched and matched[-1] > 0, "the attitude hold node's command publisher never matched the probe"
         solver = spawn(domain, "solver_node", "case:=hale_aircraft", OVERRIDES, "aero_mode:=embedded",
                        "pace:=lockstep", "lockstep_trigger:=command", "wait_for_subscribers:=1",
                        "aero_startup_timeout:=600.0", "command_timeout:=120.0")
         procs.append(solver)
         spin_until_exit(ex, solver, timeout=900, drain=60)
         last = {kv.key: kv.value for kv in diags[-1].status[0].values}
-        return pitch, cmds, last
+        return pitch, cmds, last, extra
     finally:
         for p in procs:
             if p.poll() is None:
@@ -81,13 +93,16 @@ def test_attitude_hold_in_the_loop_is_the_core_run_and_cuts_the_pitch_excursion(
     case = load_case(resolve_case_path("hale_aircraft"), SETS)
     res = tr.trim(case)
     trim = ah.Trim(res.pitch, res.elevator)
-    design = ah.gains_for(case, res)
     flying = tr.trimmed_case(case, res)
     n = int(round(DURATION / case.transient.dt))
     excursion = {}
-    for enabled in (False, True):
-        pitch, cmds, diag = _loop(enabled)
-        core = ah.fly(flying, trim, design.gains if enabled else None)
+    gains = None
+    for enabled in (True, False):
+        # the gains as the node designs them (at its start-up, at the same time)
+        pitch, cmds, diag, designed = _loop(enabled, (lambda: ah.gains_for(case, res).gains) if enabled else
+                                            (lambda: None))
+        gains = designed or gains
+        core = ah.fly(flying, trim, gains if enabled else None)
         assert core.error is None and len(core.t) == n
         stamps = sorted(pitch)
         assert len(stamps) == n + 1  # every state published, the initial one too
