@@ -7,6 +7,7 @@
 * The unloaded free structure: nine zero roots (the six rigid-body modes: three velocities, three rates
   with their three attitudes) and its free-free normal modes as +-i omega.
 * Symmetry: the longitudinal roots have no lateral content and the lateral ones no longitudinal.
+* The input matrix: thrust accelerates the aircraft at 1/m, the elevator trailing edge down pitches it down.
 """
 from dataclasses import replace
 
@@ -36,21 +37,35 @@ def rigid():
     return case, res, model, fd.roots(model)
 
 
-def test_the_linear_model_predicts_a_short_transient_from_a_perturbed_trim(rigid):
-    case, res, model, _ = rigid
+COARSE = tuple(f"structure.members.{i}.elements={n}" for i, n in enumerate((8, 8, 2, 2, 2, 2)))
+
+
+@pytest.fixture(scope="module")
+def flexible_coarse():
+    case = _case(*COARSE)
+    res = tr.trim(case)
+    return case, res, fd.linearize_trim(case, res)
+
+
+@pytest.mark.parametrize("which", ["rigid", "flexible"])
+def test_the_linear_model_predicts_a_short_transient_from_a_perturbed_trim(which, request):
+    if which == "rigid":
+        case, res, model, _ = request.getfixturevalue("rigid")
+    else:  # the deformed aircraft (tip 8 m up), 8 elements a half wing
+        case, res, model = request.getfixturevalue("flexible_coarse")
     system = model.system
     # a nose-up pitch rate and a sink: the short period's and the heave's response
     d_beta = np.array([0.0, 0.0, -0.1, 0.01, 0.0, 0.0])
     u0 = np.concatenate([res.v_B + d_beta[:3], d_beta[3:], np.zeros(system.n_inflow)])
     state = ga.initial_state(system, res.q, np.zeros(system.nq), u0, Pose(zeta=res.zeta), 0.0)
-    params = ga.AlphaParams.of(tr.trimmed_case(case, res, rigid=True).transient)
+    params = ga.AlphaParams.of(tr.trimmed_case(case, res, rigid=which == "rigid").transient)
     dt, n = 0.0025, 160
     for s, _ in solvers.trajectory(system, state, dt, n, params):
         pass
     y0 = np.zeros(model.A.shape[0])
     y0[model.body] = d_beta
     # the slow roots' modal superposition: the stiffened structure's 1e7 rad/s roots are far beyond the
-    # step (dt = 0.01 s) and beyond what the matrix exponential resolves next to the flight roots
+    # step and beyond what a matrix exponential resolves next to the flight roots
     lam, V = np.linalg.eig(model.A)
     c = np.linalg.solve(V, y0)
     slow = np.abs(lam) < 1e3
@@ -64,6 +79,10 @@ def test_the_linear_model_predicts_a_short_transient_from_a_perturbed_trim(rigid
     # integrator's own error is 15 %: the inflow's -3 to -17 1/s lags need the small step)
     scale = np.array([0.1, 0.1, 0.1, 0.01, 0.01, 0.01, 0.001])
     assert np.all(np.abs(got - want) < 0.01 * scale), (got, want)
+    if which == "flexible":  # and the wing's bending the perturbation started, to 5 %
+        dq_nl, dq = s.q - res.q, y[:system.nq]
+        assert np.linalg.norm(dq) > 1e-6
+        assert np.linalg.norm(dq_nl - dq) < 0.05 * np.linalg.norm(dq)
 
 
 def test_rigid_phugoid_is_lanchester_with_the_tails_pitch_damping(rigid):
@@ -88,19 +107,9 @@ def test_rigid_phugoid_is_lanchester_with_the_tails_pitch_damping(rigid):
     assert ph.longitudinal > 0.999
 
 
-def _quasi_static(model):
-    """(A, B) of the longitudinal rigid-body states (v_y, v_z, omega_x, pitch) with every other state
-    following quasi-statically (its rate zero): the inflow and the strains of the rigid aircraft."""
-    A, B = model.A, model.B
-    lon = [model.index(k) for k in ("v_y", "v_z", "omega_x", "pitch")]
-    rest = [i for i in range(A.shape[0]) if i not in lon]
-    X = np.linalg.solve(A[np.ix_(rest, rest)], np.hstack([A[np.ix_(rest, lon)], B[rest]]))
-    return (A[np.ix_(lon, lon)] - A[np.ix_(lon, rest)] @ X[:, :4], B[lon] - A[np.ix_(lon, rest)] @ X[:, 4:])
-
-
 def test_short_period_against_the_two_state_approximation(rigid):
     _, res, model, rs = rigid
-    Ar, _ = _quasi_static(model)
+    Ar, _ = fd.quasi_static(model)
     four = np.linalg.eigvals(Ar)
     sp4 = four[np.argmax(np.abs(four))]
     # the classical approximation: constant speed, heave and pitch rate only (Z_w, Z_q, M_w, M_q)
@@ -156,7 +165,7 @@ def test_the_input_matrix_is_the_elevators_and_the_engines(rigid):
     accelerates the whole aircraft forward at 1/m along the engine's line (B_y, through the centre of
     mass's height to 3 mm), a trailing-edge-down elevator pitches it nose down."""
     _, res, model, _ = rigid
-    _, Br = _quasi_static(model)
+    _, Br = fd.quasi_static(model)
     assert Br[0, 1] == pytest.approx(1.0 / MASS, rel=0.02)  # d v_y_dot / d T
     assert abs(Br[2, 1]) < 0.01 * abs(Br[2, 0]) / 0.1  # no pitch from the thrust, next to 0.1 rad of elevator / N
     assert Br[2, 0] < 0  # d omega_x_dot / d delta_e: nose down
