@@ -15,10 +15,8 @@ from __future__ import annotations
 
 import math
 
-import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from ..control import attitude_hold as ah
@@ -81,24 +79,7 @@ def setup(case_name: str, overrides, k_theta: float, k_q: float, limit: float, d
 
 
 def main(args=None):
-    # a signal ends the node between two instructions with the context still valid (ros/stopping.py)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stopping.install()
-    node = None
-    try:
-        node = AttitudeHoldNode()
-        stopping.spin(node)
-        return 0
-    except stopping.StopRequested as e:
-        return e.code
-    except rclpy.executors.ExternalShutdownException:
-        return 0
-    finally:
-        stopping.ignore()
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    return stopping.run(AttitudeHoldNode, args)
 
 
 if __name__ == "__main__":

@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import math
 
-import rclpy
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from strainbeam_msgs.msg import StrainGauge
 
@@ -63,24 +61,7 @@ class ControllerNode(Node):
 
 
 def main(args=None):
-    # a signal ends the node between two instructions with the context still valid (ros/stopping.py)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stopping.install()
-    node = None
-    try:
-        node = ControllerNode()
-        stopping.spin(node)
-        return 0
-    except stopping.StopRequested as e:
-        return e.code
-    except rclpy.executors.ExternalShutdownException:
-        return 0
-    finally:
-        stopping.ignore()
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    return stopping.run(ControllerNode, args)
 
 
 if __name__ == "__main__":

@@ -96,6 +96,33 @@ def spin(node, period: float = 0.1) -> None:
         executor.remove_node(node)
 
 
+def run(make_node, args=None) -> int:
+    """The whole `main()` of a node that only spins: init without rclpy's handlers, ours installed,
+    spin until a stop, then destroy the node and shut the context down; returns the exit code."""
+    import rclpy
+    import rclpy.executors
+    from rclpy.signals import SignalHandlerOptions
+
+    # a signal ends the node between two instructions with the context still valid (module docstring)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    install()
+    node = None
+    try:
+        node = make_node()
+        spin(node)
+        return 0
+    except StopRequested as e:
+        return e.code
+    except rclpy.executors.ExternalShutdownException:
+        return 0
+    finally:
+        ignore()
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
 def flush(node, timeout_s: float = 5.0) -> bool:
     """Wait (at most `timeout_s` in all) until every reliable subscriber has acknowledged what the node's
     publishers sent: a process that ends sooner takes with it what a lagging subscriber (a recorder
