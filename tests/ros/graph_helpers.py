@@ -87,6 +87,15 @@ def spawn(dom: int, module: str, *params) -> subprocess.Popen:
     return subprocess.Popen(args, env=env(dom), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+def terminate(procs, timeout=10.0) -> None:
+    """SIGTERM to each of the node processes `procs` still running, and wait for it (a failed check must not
+    leave nodes on the domain)."""
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+            p.wait(timeout=timeout)
+
+
 def spin_until_exit(ex, proc, timeout=60.0, drain=40):
     """Spin the probe's executor until the node's process ends (at most `timeout` s), then `drain` short spins
     for what is still in flight; the node must exit 0 (its captured output is the failure message)."""

@@ -16,7 +16,7 @@ from strainbeam_msgs.msg import AeroState  # noqa: E402
 
 from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
 from strainbeam_ros.core import solvers  # noqa: E402
-from graph_helpers import domain as graph_domain, spawn  # noqa: E402
+from graph_helpers import domain as graph_domain, spawn, terminate  # noqa: E402
 
 
 def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
@@ -61,10 +61,7 @@ def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
         out = solver.stdout.read()
         return code, out, tips, aero_states
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-                p.wait(timeout=10)
+        terminate(procs)
         rclpy.shutdown(context=ctx)
 
 

@@ -19,7 +19,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from graph_helpers import domain as graph_domain, spawn, spin_until_exit  # noqa: E402
+from graph_helpers import domain as graph_domain, spawn, spin_until_exit, terminate  # noqa: E402
 from strainbeam_ros.config import load_case, resolve_case_path  # noqa: E402
 from strainbeam_ros.control import attitude_hold as ah  # noqa: E402
 from strainbeam_ros.core import trim as tr  # noqa: E402
@@ -81,10 +81,7 @@ def _loop(enabled: bool, meanwhile=lambda: None):
         last = {kv.key: kv.value for kv in diags[-1].status[0].values}
         return pitch, cmds, last, extra
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-                p.wait(timeout=10)
+        terminate(procs)
         rclpy.shutdown(context=ctx)
 
 

@@ -14,7 +14,7 @@ from geometry_msgs.msg import PoseArray  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from graph_helpers import domain as graph_domain, spawn, spin_until_exit  # noqa: E402
+from graph_helpers import domain as graph_domain, spawn, spin_until_exit, terminate  # noqa: E402
 
 DURATION = 20.0
 OVERRIDES = "overrides:=['transient.perturbation=0.3']"  # a larger seed: the LCO grows within the run
@@ -48,10 +48,7 @@ def _loop(enabled: bool):
         last = {kv.key: kv.value for kv in diags[-1].status[0].values}
         return t, z, cmds, last
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-                p.wait(timeout=10)
+        terminate(procs)
         rclpy.shutdown(context=ctx)
 
 
