@@ -283,9 +283,11 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
         print("launched: " + ", ".join(f"{n} (pid {p.pid})" for n, p in zip(names, procs)) + f"; pace {pace}"
               + (f"; namespace {ns}" if ns != "/" else ""), file=out, flush=True)
         # the solver brings a second node (its aero link) when the aero node runs
-        # (a run over before its graph showed, e.g. a short one, has nothing left to list: no waiting for it)
+        # (a run over before its graph showed, e.g. a short one, has nothing left to list, and a node that
+        # died at start, e.g. a recorder that cannot write, never shows: no waiting for either)
         for line in probe.graph_lines(expect_nodes=len(procs) + ("aero_node" in names),
-                                      stop=lambda: stopping["sig"] is not None or procs[-1].poll() is not None):
+                                      stop=lambda: stopping["sig"] is not None
+                                      or any(p.poll() is not None for p in procs)):
             print(line, file=out, flush=True)
         # the run is over when the solver ends (the other nodes serve it), or on a signal, or when a
         # serving node dies: a recorder that cannot write must not leave the run going on unrecorded
