@@ -213,7 +213,7 @@ def evaluate(L, Sy, X, W, q, qd, u, C_BG, P_B, dynamic, load_scale, Ae, AI, SA, 
     if Ae.n_strips and not AI.lin_active:
         W.f[nq + Sy.n_body:] = SA.r_lam.reshape(-1)
     # the residual's yardstick: the elastic and external forces in balance
-    k2.elastic(L.K_el, L.damping, W.eps, L.eps0, W.eps_dot, False, el)
+    k2.elastic(L.K_el, L.damping, W.eps, L.eps0, W.eps_dot, np.bool_(False), el)  # not Literal[bool]
     tmp = np.empty(nq)
     project(Sy, el, tmp)
     scale = np.sqrt(np.sum(tmp * tmp))

@@ -132,7 +132,9 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
         if Sy.n_body:
             zeta1, P1 = advance_pose(zeta, P_B, u[0:6], u1[0:6], h)
         C_BG = quat_to_matrix(zeta1).T.copy()
-        fscale = k4.evaluate(L, Sy, X, W, q1, qd1, u1, C_BG, P1, True, 1.0, Ae, AI, SA, t1)
+        # np.bool_, not a literal True: numba would type it Literal[bool] and compile evaluate's whole
+        # tree a second time beside the bool one Python calls (statics, modes)
+        fscale = k4.evaluate(L, Sy, X, W, q1, qd1, u1, C_BG, P1, np.bool_(True), 1.0, Ae, AI, SA, t1)
         if AI.lin_active:
             # the partitioned loads, linearized by the aero side about a motion: the predictor runs on
             # whatever it was given; an iterate that moved too far from it (first-order change above
