@@ -6,9 +6,22 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 "$ROOT/scripts/bootstrap.sh"
 export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
-# Compile the step kernels once for the whole suite (about a minute on a fresh checkout, cached in
-# __pycache__ afterwards): every test process and node then loads them instead of compiling.
-"$ROOT/.venv/bin/python" -m strainbeam_ros.core.step.warmup >&2
+# Compile the step kernels once for the whole suite (about two minutes on one core on a fresh checkout,
+# cached in __pycache__ afterwards): every test process and node then loads them instead of compiling.
+# The compile runs beside the tests: it holds an exclusive lock on $STRAINBEAM_WARMUP_LOCK until it is
+# done, and tests/conftest.py runs first the test files that need no kernel, then has each worker wait
+# on that lock before its first test that does.
+mkdir -p "$ROOT/build"
+# drop a stale kernel cache now (the step package does it on import), before the warm-up and the
+# test processes both start and could race to do it
+"$ROOT/.venv/bin/python" -c "import strainbeam_ros.core.step"
+export STRAINBEAM_WARMUP_LOCK="$ROOT/build/warmup.lock"
+exec 8>"$STRAINBEAM_WARMUP_LOCK"
+flock -x 8
+# the warm-up inherits descriptor 8, and with it the lock; this shell lets go of its copy
+"$ROOT/.venv/bin/python" -m strainbeam_ros.core.step.warmup >&2 &
+WARMUP_PID=$!
+exec 8>&-
 # Jazzy does not type-check message fields unless asked to.
 export ROS_PYTHON_CHECK_FIELDS=1
 # Keep DDS discovery on this host; a per-run domain (overridable) keeps
@@ -17,5 +30,13 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
 # Two pytest-xdist workers, a test file to each at a time (module fixtures are computed once): most tests
 # wait on node processes and DDS, so two keep both cores busy. STRAINBEAM_TEST_WORKERS=0 runs serially;
-# each worker takes its own ROS domain for in-process nodes (tests/conftest.py).
-exec "$ROOT/.venv/bin/python" -m pytest tests -n "${STRAINBEAM_TEST_WORKERS:-2}" --dist loadfile "$@"
+# each worker takes its own ROS domain for in-process nodes, and the files go out in tests/conftest.py's
+# order (the kernel-free ones first, beside the warm-up), not xdist's largest-file-first.
+rc=0
+"$ROOT/.venv/bin/python" -m pytest tests -n "${STRAINBEAM_TEST_WORKERS:-2}" --dist loadfile --no-loadscope-reorder "$@" \
+    || rc=$?
+if ! wait "$WARMUP_PID"; then
+    echo "test.sh: the kernel warm-up failed (its error is above)" >&2
+    [[ $rc != 0 ]] || rc=1
+fi
+exit $rc
