@@ -211,6 +211,29 @@ def controller_node(kind, common: dict) -> tuple[str, str, dict]:
     raise ValueError(f"unknown controller {kind!r} (one of {', '.join(CONTROLLERS)})")
 
 
+def compile_kernels_once(out, stop=lambda: False) -> bool:
+    """On a cold kernel cache (a fresh checkout, or changed kernel sources), compile the step once, in a
+    process of its own, before the nodes start: each node would otherwise compile the same kernels at
+    the same time.  False if `stop` asked for the end meanwhile (the compile is then killed)."""
+    from ..core import step
+
+    if step.cache_is_warm():
+        return True
+    print("compiling the step kernels (once for this checkout; a few minutes on one core) ...", file=out, flush=True)
+    p = subprocess.Popen([sys.executable, "-m", "strainbeam_ros.core.step.warmup"], stdout=subprocess.PIPE,
+                         text=True, start_new_session=True)
+    while p.poll() is None:
+        if stop():
+            p.kill()
+            p.wait()
+            return False
+        time.sleep(0.2)
+    line = p.stdout.read().strip()
+    print(line if p.returncode == 0 else f"the kernel compile failed (exit {p.returncode}); each node compiles "
+          "its own", file=out, flush=True)
+    return True
+
+
 def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), rate: float = 1.0,
            out=sys.stdout, aero: str = "node", controller: bool | str = False, record: str | None = None,
            viz: bool = False, extra_nodes=(), namespace: str | None = None, network: bool = False,
@@ -275,6 +298,7 @@ def launch(case: str, pace: str = "fast", duration: float = 0.0, overrides=(), r
             print(f"strainbeam: error: launch: {held} is already on ROS domain {os.environ.get('ROS_DOMAIN_ID', '0')} "
                   f"(another run): give this one {flag}, or another ROS_DOMAIN_ID", file=sys.stderr, flush=True)
             return EXIT_CONFIG
+        compile_kernels_once(out, stop=lambda: stopping["sig"] is not None)
         if stopping["sig"] is not None:
             print(f"stopping on {signal.Signals(stopping['sig']).name}", file=out, flush=True)
             return EXIT_INTERRUPTED if stopping["sig"] == signal.SIGINT else 0

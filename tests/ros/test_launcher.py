@@ -113,3 +113,26 @@ def test_controller_choice_picks_the_example_node_and_hands_the_hold_the_runs_ca
     assert p.parse_args(["launch", "hale_wing_flap", "--controller"]).controller == "strain"
     assert p.parse_args(["launch", "hale_aircraft", "--controller", "attitude"]).controller == "attitude"
     assert p.parse_args(["launch", "hale_wing_flap"]).controller is None
+
+
+def test_a_cold_kernel_cache_is_compiled_once_before_the_nodes_start(monkeypatch, tmp_path):
+    import io
+
+    from strainbeam_ros.core import step
+    from strainbeam_ros.core.step.warmup import warmup
+    from strainbeam_ros.ros import launcher
+
+    warmup()  # compiles or loads: the cache is then warm
+    assert step.cache_is_warm()
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # numba would look only here: nothing cached
+    assert not step.cache_is_warm()
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    out = io.StringIO()
+    assert launcher.compile_kernels_once(out) and out.getvalue() == ""  # warm: nothing to do
+    # cold (as the launcher sees it): the warm-up runs in its own process and says so; on the warm cache
+    # underneath it only loads, and a stop asked meanwhile kills it
+    monkeypatch.setattr(step, "cache_is_warm", lambda: False)
+    assert launcher.compile_kernels_once(out)
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("compiling the step kernels") and lines[1].startswith("compiled step kernels ready in")
+    assert not launcher.compile_kernels_once(io.StringIO(), stop=lambda: True)

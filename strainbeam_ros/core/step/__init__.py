@@ -60,3 +60,11 @@ def _refresh_cache() -> None:
 
 
 _refresh_cache()
+
+
+def cache_is_warm() -> bool:
+    """Whether numba's cache holds the step's entry (s6_run.run) for these sources: a process then loads
+    the kernels in seconds instead of compiling them for minutes.  numba looks only in NUMBA_CACHE_DIR
+    when it is set, else next to the sources."""
+    d = _Path(_os.environ["NUMBA_CACHE_DIR"]) if _os.environ.get("NUMBA_CACHE_DIR") else _HERE / "__pycache__"
+    return d.is_dir() and any(d.rglob("s6_run.run-*.nbi"))
