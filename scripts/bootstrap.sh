@@ -185,6 +185,13 @@ log "installing strainbeam_ros (editable)"
 "$VENV/bin/python" -m pip install --no-input --disable-pip-version-check "${PIP_Q[@]}" \
     --no-deps --no-build-isolation -e "$ROOT" >&2
 
+# A caller's work that needs only the Python packages runs beside the interface build (scripts/test.sh:
+# the kernel compile, a few minutes on one core); it must not hold this script's lock (descriptor 9).
+if [[ -n "${BOOTSTRAP_PACKAGES_READY:-}" ]]; then
+    log "starting $BOOTSTRAP_PACKAGES_READY beside the interface build"
+    "$BOOTSTRAP_PACKAGES_READY" 9<&- &
+fi
+
 build_interfaces
 
 [[ -e "$VENV/bin/strainbeam" ]] \
