@@ -272,7 +272,10 @@ def test_a_second_launch_in_a_namespace_taken_refuses_in_one_line():
         assert _clean(text), text
         assert code == 2, text
         lines = [l for l in text.splitlines() if l.strip()]
-        assert len(lines) == 1 and "/strainbeam_solver" in lines[0] and "--namespace" in lines[0], text
+        # it names the run holding the namespace: its solver, or (when discovery on a loaded machine has not
+        # shown the solver within the claim window) that run's launcher
+        assert len(lines) == 1 and "--namespace" in lines[0], text
+        assert "/strainbeam_solver " in lines[0] or "/strainbeam_launch " in lines[0], text
         assert "launched" not in text
         # in its own namespace the same case runs beside the first
         third = _launch(dom, "cantilever_1m", "--duration", "0.05", "--set", "structure.elements=5",
