@@ -124,9 +124,9 @@ def test_a_cold_kernel_cache_is_compiled_once_before_the_nodes_start(monkeypatch
 
     warmup()  # compiles or loads: the cache is then warm
     assert step.cache_is_warm()
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # numba would look only here: nothing cached
-    assert not step.cache_is_warm()
-    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    with monkeypatch.context() as m:  # the caller's own NUMBA_CACHE_DIR, if any, comes back afterwards
+        m.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # numba would look only here: nothing cached
+        assert not step.cache_is_warm()
     out = io.StringIO()
     assert launcher.compile_kernels_once(out) and out.getvalue() == ""  # warm: nothing to do
     # cold (as the launcher sees it): the warm-up runs in its own process and says so; on the warm cache
