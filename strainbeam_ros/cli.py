@@ -349,9 +349,9 @@ def _fmt3(v) -> str:
 # --------------------------------------------------------------------------------------
 
 def cmd_modes(args) -> int:
+    path, case = _load(args)  # a bad case is one line before the solvers (and numba) are imported
     from .core.solvers import modes_of
 
-    path, case = _load(args)
     if args.trim:
         return _flight_modes(path, case, args)
     if args.speed is not None or args.rigid:
@@ -423,10 +423,10 @@ def _flight_modes(path, case, args) -> int:
 
 
 def cmd_static(args) -> int:
+    path, case = _load(args)
     from .core import structure as stc
     from .core.solvers import static
 
-    path, case = _load(args)
     system, modes, idx = _system(case, args)
     info = _solver_info(system, modes, idx)
     res = static(system, case.static)
@@ -540,6 +540,7 @@ class _OutFolder:
 
 
 def cmd_simulate(args) -> int:
+    path, case = _load(args)
     from .core.solvers import TransientResult, simulate
     from .io.results import result_arrays, write_results
 
@@ -548,7 +549,6 @@ def cmd_simulate(args) -> int:
     else:  # no bag is written: the bag library (and its readers) stays unimported
         BagWriteError = _NoBag
 
-    path, case = _load(args)
     if case.transient.initial == "trim":
         from .core.trim import TrimSetupError, flying_case
         try:
@@ -698,9 +698,9 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_flutter(args) -> int:
+    path, case = _load(args)
     from .core import flutter
 
-    path, case = _load(args)
     if case.aero is None:
         raise UsageError(f"{path}: aero: the case has no aero section; flutter needs aerodynamics")
     if case.structure.boundary != "clamped":
@@ -740,11 +740,11 @@ def cmd_flutter(args) -> int:
 
 
 def cmd_launch(args) -> int:
-    from .ros import launcher
-
     if args.realtime_priority and args.pace != "realtime":
         return _error(f"launch: --realtime-priority applies to --pace realtime only (got --pace {args.pace})", EXIT_CONFIG)
     path, case = _load(args)  # validate the case (one clear line) before starting any process
+    from .ros import launcher
+
     code = launcher.launch(str(path), pace=args.pace, duration=args.duration or 0.0, overrides=args.overrides,
                            rate=args.rate, aero=args.aero, controller=args.controller, record=args.record,
                            viz=args.viz, namespace=args.namespace, network=args.network, foxglove=args.foxglove,
@@ -787,8 +787,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from .commands import CommandError
     from .config import ConfigError
-    from .core.integrators import ConvergenceError
-    from .core.solvers import SolverError
+    from .core.errors import ConvergenceError, SolverError  # without the solvers: an input error stays quick
 
     try:
         with warnings.catch_warnings():

@@ -15,17 +15,9 @@ import scipy.linalg as sla
 from . import modal as mdl
 from . import structure as stc
 from .integrators import generalized_alpha as ga
+from .errors import SolverError  # noqa: F401  (raised here, caught by callers as solvers.SolverError)
 from .model import Case, ModalSettings, StaticSettings
 from .system import BeamSystem, Pose
-
-
-class SolverError(RuntimeError):
-    """A solution that did not converge; carries where it stopped."""
-
-    def __init__(self, message: str, step: int | None = None, residual: float | None = None):
-        super().__init__(message)
-        self.step = step
-        self.residual = residual
 
 
 @dataclass(frozen=True)

@@ -33,20 +33,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg as sla
 
+from ..errors import ConvergenceError  # noqa: F401  (raised here, caught as ga.ConvergenceError)
 from ..rigid_body import advance_pose
 from ..system import BeamSystem, Pose
-
-
-class ConvergenceError(RuntimeError):
-    def __init__(self, step: int, t: float, residual: float, iterations: int):
-        super().__init__(
-            f"sub-iterations did not converge at step {step} (t = {t:.6g} s): "
-            f"relative residual {residual:.3e} after {iterations} iterations"
-        )
-        self.step = step
-        self.t = t
-        self.residual = residual
-        self.iterations = iterations
 
 
 @dataclass(frozen=True)

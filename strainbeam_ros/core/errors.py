@@ -1,0 +1,27 @@
+"""The core's failure types, in a module of their own that imports nothing: the CLI catches them around
+every command, and a command that fails on its input (a bad case, a bad option) must not pay for
+importing the compiled step to be able to say so."""
+from __future__ import annotations
+
+
+class SolverError(RuntimeError):
+    """A solution that did not converge; carries where it stopped."""
+
+    def __init__(self, message: str, step: int | None = None, residual: float | None = None):
+        super().__init__(message)
+        self.step = step
+        self.residual = residual
+
+
+class ConvergenceError(RuntimeError):
+    """The generalized-alpha sub-iterations of one time step did not converge."""
+
+    def __init__(self, step: int, t: float, residual: float, iterations: int):
+        super().__init__(
+            f"sub-iterations did not converge at step {step} (t = {t:.6g} s): "
+            f"relative residual {residual:.3e} after {iterations} iterations"
+        )
+        self.step = step
+        self.t = t
+        self.residual = residual
+        self.iterations = iterations
