@@ -19,8 +19,9 @@ from strainbeam_ros.core import solvers  # noqa: E402
 from graph_helpers import domain as graph_domain, spawn, terminate  # noqa: E402
 
 
-def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
-    """Run solver (+ aero) node to the end; return {stamp_ns: tip (x, y, z)} and the aero states seen."""
+def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True, overrides=()):
+    """Run solver (+ aero) node to the end, both on the case with `overrides` (dotted --set strings);
+    return {stamp_ns: tip (x, y, z)} and the aero states seen."""
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -38,7 +39,7 @@ def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         if aero:
-            procs.append(spawn(domain, "aero_node", "case:=hale_wing_aero"))
+            procs.append(spawn(domain, "aero_node", "case:=hale_wing_aero", *_overrides(overrides)))
             # a volatile topic reaches only the readers matched when a state goes out, and the aero node's
             # wait covers only the subscribers its graph already shows: on a loaded machine its discovery
             # of this probe can lag the whole short run, so the solver starts once the two have matched
@@ -46,7 +47,7 @@ def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
             while time.monotonic() < t_end and sub_state.get_publisher_count() == 0 and procs[0].poll() is None:
                 ex.spin_once(timeout_sec=0.05)
         solver = spawn(domain, "solver_node", "case:=hale_wing_aero", f"duration:={duration}",
-                        "wait_for_subscribers:=1", *solver_params)
+                        "wait_for_subscribers:=1", *_overrides(overrides), *solver_params)
         procs.append(solver)
         t_end = time.monotonic() + timeout
         while time.monotonic() < t_end and solver.poll() is None:
@@ -65,18 +66,22 @@ def _run_graph(domain, duration, *solver_params, timeout=600.0, aero=True):
         rclpy.shutdown(context=ctx)
 
 
-def _embedded(duration):
-    case = load_case(resolve_case_path("hale_wing_aero"))
+def _overrides(overrides):
+    return [f"overrides:={list(overrides)!r}"] if overrides else []
+
+
+def _embedded(duration, overrides=()):
+    case = load_case(resolve_case_path("hale_wing_aero"), list(overrides))
     system, _, _ = solvers.build_system(case)
     r = solvers.simulate(case, system, duration=duration, record_nodes=False)
     assert r.error is None
     return np.array(r.t), np.array(r.tip_position)
 
 
-def _lco(t, z):
-    """Amplitude (half peak-to-peak over the last 30 s) and frequency (mean period between upward
+def _lco(t, z, window=30.0):
+    """Amplitude (half peak-to-peak over the last `window` s) and frequency (mean period between upward
     zero crossings about the mean) of a tip history."""
-    on = t >= t[-1] - 30.0
+    on = t >= t[-1] - window
     t, z = t[on], z[on]
     amp = 0.5 * np.ptp(z)
     d = z - z.mean()
@@ -111,22 +116,26 @@ def test_a_missing_aero_node_is_reported_not_a_hang():
     assert time.monotonic() - t0 < 30
 
 
+# A tip velocity seed of 3 m/s (the limit cycle's is about 4 m/s) instead of the case's 1 cm/s: the wing is
+# in its limit cycle after ~30 s instead of ~70 s, and both runs start from the same seed.
+LCO_SEED = ("transient.perturbation=3.0",)
+
+
 @pytest.mark.slow
 def test_node_mode_lco_matches_the_embedded_lco():
-    duration = 100.0
-    code, out, tips, _ = _run_graph(graph_domain(), duration, "publish_every:=2", timeout=1500)
+    duration = 40.0
+    code, out, tips, _ = _run_graph(graph_domain(), duration, "publish_every:=2", timeout=1500, overrides=LCO_SEED)
     assert code == 0, out
     stamps = sorted(tips)
     t = np.array(stamps) * 1e-9
     z = np.array([tips[s][2] for s in stamps])
     assert t[-1] == pytest.approx(duration)
     assert len(t) == int(duration / 0.02) + 1  # every published step arrived
-    from lco_reference import run  # the embedded run the paper validation uses (computed once)
-
-    t_ref, d_ref, _ = run()
-    amp, f = _lco(t, z)
-    amp_ref, f_ref = _lco(t_ref[::2], d_ref[::2, 2])
-    assert amp_ref > 0.2  # the wing is in its limit cycle
+    t_ref, p_ref = _embedded(duration, LCO_SEED)
+    amp, f = _lco(t, z, window=10.0)
+    amp_ref, f_ref = _lco(t_ref[::2], p_ref[::2, 2], window=10.0)
+    # the wing is in its limit cycle: the amplitude of the case's own 100 s run (0.385 m, test_lco.py)
+    assert amp_ref == pytest.approx(0.385, rel=0.03)
     assert amp == pytest.approx(amp_ref, rel=0.02)
     assert f == pytest.approx(f_ref, rel=0.02)
     print(f"LCO node: amplitude {amp:.4f} m, {f:.4f} Hz; embedded: {amp_ref:.4f} m, {f_ref:.4f} Hz")
