@@ -46,7 +46,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..cli import EXIT_OK, EXIT_SOLVER, _error
     from ..sweep.spec import SpecError, load_spec
 
     try:
@@ -66,6 +65,13 @@ def run(args) -> int:
     from ..sweep import runner
 
     print(f"sweep:      {spec.name} ({spec.kind}, {len(spec.points)} points, case {spec.case_path})", flush=True)
+    if runner.remaining(spec, out) == 0:  # a re-run of a finished sweep: no cluster to start or reach
+        print("cluster:    none needed: every point is done", flush=True)
+        try:
+            rep = runner.run_sweep(spec, out, None)
+        except OSError as e:
+            raise CommandError(f"sweep: cannot write to {out}: {e.strerror or e}") from None
+        return _report(spec, out, rep)
     try:
         ctx = runner.connect(args.scheduler, args.scheduler_file, args.workers)
         client, info = ctx.__enter__()
@@ -89,6 +95,13 @@ def run(args) -> int:
             bar.close()
     finally:
         ctx.__exit__(None, None, None)
+    return _report(spec, out, rep)
+
+
+def _report(spec, out, rep) -> int:
+    from ..cli import EXIT_OK, EXIT_SOLVER, _error
+    from ..sweep import runner
+
     print(f"points:     {rep.done_before} already done, {len(rep.ran)} run: {rep.ok} ok, {rep.failed} failed "
           f"({rep.wall_time_s:.1f} s)")
     print(f"results:    {out / runner.RESULTS}")

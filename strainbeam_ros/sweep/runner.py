@@ -195,13 +195,19 @@ class Progress:
             sys.stderr.flush()
 
 
+def remaining(spec: Spec, out) -> int:
+    """How many of `spec`'s points are not done in `out` (the ones run_sweep would submit)."""
+    old, _ = read_results(out)
+    done = {r["hash"] for r in old if r.get("status") == "ok"}
+    return sum(1 for p in spec.points if p.hash not in done)
+
+
 def run_sweep(spec: Spec, out, client, keep_runs: bool = False, retries: int = 2, progress: Progress | None = None,
               on_row=None, info: ClusterInfo | None = None) -> SweepReport:
     """Run the points of `spec` not yet done in `out` on `client`'s cluster; rows go to out/results.parquet
     as they finish.  `on_row(row)` is called after each row is written (an exception it raises stops the
-    sweep like Ctrl-C: the remaining tasks are cancelled, the finished rows stay)."""
-    from distributed import as_completed
-
+    sweep like Ctrl-C: the remaining tasks are cancelled, the finished rows stay).  With every point done
+    already, `client` is not used (it may be None)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     from ..io.results import _atomic_write
@@ -229,6 +235,8 @@ def run_sweep(spec: Spec, out, client, keep_runs: bool = False, retries: int = 2
     if not by_hash:
         flush()
         return report
+    from distributed import as_completed
+
     futures = {}
     for h, pts in by_hash.items():
         task = {"hash": h, "kind": spec.kind, "options": spec.options, "case_yaml": pts[0].case_yaml,

@@ -80,5 +80,6 @@ parameters: [{key: structure.members.0.elements, values: [4, 6, 8]}]
     assert "0 already done, 3 run: 3 ok, 0 failed" in lines["points"]
     again = _run("sweep", str(f), "--workers", "1", "--out", str(tmp_path / "out"))
     assert again.returncode == 0 and "3 already done, 0 run" in again.stdout
+    assert "none needed: every point is done" in again.stdout  # no cluster started for nothing to run
     p = _run("plot", str(tmp_path / "out"), "--out", str(tmp_path / "png"))
     assert p.returncode == 0 and (tmp_path / "png" / "figures_vs_elements.png").is_file()
