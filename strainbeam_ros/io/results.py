@@ -13,12 +13,13 @@ import os
 import tempfile
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..core.model import Case
-from ..core.solvers import TransientResult
+if TYPE_CHECKING:  # annotations only: a recorder, replay or viewer that imports io must not load the solvers
+    from ..core.model import Case
+    from ..core.solvers import TransientResult
 
 SUMMARY = "summary.json"
 TIMESERIES = "timeseries.csv"
