@@ -178,8 +178,10 @@ def roots(model: FlightModel) -> tuple[FlightRoot, ...]:
     beta = V[model.body]
     phi = V[model.angles]
     Mqq, Mbb = model.mass[:nq, :nq], model.mass[nq:, nq:]
-    ke_e = np.real(np.einsum("ik,ij,jk->k", Vqd.conj(), Mqq, Vqd))
-    ke_b = np.real(np.einsum("ik,ij,jk->k", beta.conj(), Mbb, beta))
+    # the quadratic forms v_k^H M v_k of every column by one BLAS product (a three-operand einsum loops in C
+    # without BLAS: 8 ms a call on the aircraft, a third of the labelling)
+    ke_e = np.real(np.sum(Vqd.conj() * (Mqq @ Vqd), axis=0))
+    ke_b = np.real(np.sum(beta.conj() * (Mbb @ beta), axis=0))
     zero = np.abs(s) < ZERO_ROOT
     rigid = np.where(zero, 1.0, ke_b / np.maximum(ke_b + ke_e, 1e-300))
     # inflow: the structure and body hardly move (angles as the velocities they tilt, U phi)

@@ -174,9 +174,12 @@ def mode_participation(system: BeamSystem, q0: np.ndarray, Vq: np.ndarray):
         seen[lab] = seen.get(lab, 0) + 1
         names.append(f"{_ordinal(seen[lab])} {lab.replace('_', ' ')}")
     K = system.asm.K
-    phiK = np.einsum("ik,ij,jk->k", modes.shapes, K, modes.shapes)
+    phiK = np.sum(modes.shapes * (K @ modes.shapes), axis=0)
     d_eps = system.eps_rate(Vq)
-    eta = np.linalg.lstsq(modes.shapes, d_eps, rcond=None)[0]
+    if modes.shapes.shape[0] == modes.shapes.shape[1]:  # every mode kept: a basis, so a solve (LU, not SVD)
+        eta = np.linalg.solve(modes.shapes, d_eps)
+    else:
+        eta = np.linalg.lstsq(modes.shapes, d_eps, rcond=None)[0]
     share = np.abs(eta) ** 2 * phiK[:, None]
     share = share / np.maximum(share.sum(axis=0, keepdims=True), 1e-300)
     return names, share

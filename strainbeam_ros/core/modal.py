@@ -82,7 +82,7 @@ def normal_modes(asm: stc.Assembly, eps_ref: np.ndarray | None = None, count: in
         sel = np.zeros(n)
         sel[c::4] = 1.0
         Pc = Phi * sel[:, None]
-        comp[:, c] = np.einsum("ik,ij,jk->k", Pc, asm.K, Pc)
+        comp[:, c] = np.sum(Pc * (asm.K @ Pc), axis=0)
     frac = comp / np.maximum(comp.sum(axis=1, keepdims=True), 1e-300)
     labels = tuple(STRAIN_NAMES[i] for i in np.argmax(frac, axis=1))
     sym = tuple(_symmetry(asm, Phi[:, k]) for k in range(Phi.shape[1]))
