@@ -246,14 +246,21 @@ def arclength(positions0: np.ndarray, offsets, counts, case=None) -> np.ndarray:
     return out
 
 
-def undeformed_tip(case, n_nodes: int, tip_node: int) -> np.ndarray | None:
-    """The case's undeformed tip position in the body frame (REP-103 axes), None if the node count differs."""
+def undeformed_positions(case) -> np.ndarray:
+    """(N, 3) the case's undeformed node positions in the body frame (REP-103 axes)."""
     from ..core import structure as stc
 
     asm = stc.assemble(case)
-    if asm.n_nodes != n_nodes:
+    return stc.kinematics(asm, asm.eps0).p @ _R_ROS_PAPER.T
+
+
+def undeformed_tip(case, n_nodes: int, tip_node: int, positions: np.ndarray | None = None) -> np.ndarray | None:
+    """The case's undeformed tip position in the body frame (REP-103 axes), None if the node count differs;
+    `positions`: undeformed_positions(case), if already at hand."""
+    p = undeformed_positions(case) if positions is None else positions
+    if len(p) != n_nodes:
         return None
-    return _R_ROS_PAPER @ stc.kinematics(asm, asm.eps0).p[tip_node]
+    return p[tip_node]
 
 
 def point_on_member(run: BeamRun, s_nodes: np.ndarray, member: int, s: np.ndarray | float):

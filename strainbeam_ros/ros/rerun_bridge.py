@@ -66,6 +66,9 @@ class RerunBridge(Node):
             raise BridgeError(f"parameter strain: one of {', '.join(br.STRAINS)}, got {p['strain']!r}")
         ov = [o for o in p["overrides"] if o]
         self.case = load_case(resolve_case_path(p["case"]), ov) if p["case"] else None
+        # the case's geometry now, not in the first flush: the kinematics' machine code takes ~1 s to load, and
+        # the samples waited behind it (a run that ended meanwhile lost its last ones when the bridge stopped)
+        self.case_positions = br.undeformed_positions(self.case) if self.case is not None else None
         self.children: list[subprocess.Popen] = []  # viewers this node started and stops (web server)
         self.rec = rv.recording()
         self.sinks_info = self._sinks()
@@ -84,15 +87,22 @@ class RerunBridge(Node):
         self.first_pose_wall = 0.0
         self._last_beam: dict | None = None  # the latest beam sample sent (aero arrows hang on its shape)
         self.samples = 0
+        self.taken = 0  # messages handled, of every topic (stopping.drain at a stop)
         q = int(p["queue_depth"])
-        self.create_subscription(BeamState, "beam/state", self._on_state, q)
-        self.create_subscription(PoseArray, "beam/poses", self._on_poses, q)
-        self.create_subscription(Odometry, "body/odom", self._on_odom, q)
-        self.create_subscription(StrainGaugeArray, "strain_gauges", self._on_gauges, q)
-        self.create_subscription(AeroState, "aero/state", self._on_aero, q)
-        self.create_subscription(JointState, "control_surfaces/command", self._on_command, q)
-        self.create_subscription(ExternalLoadArray, "loads/external", self._on_loads, q)
+        for msg_type, topic, on in ((BeamState, "beam/state", self._on_state), (PoseArray, "beam/poses", self._on_poses),
+                                    (Odometry, "body/odom", self._on_odom),
+                                    (StrainGaugeArray, "strain_gauges", self._on_gauges),
+                                    (AeroState, "aero/state", self._on_aero),
+                                    (JointState, "control_surfaces/command", self._on_command),
+                                    (ExternalLoadArray, "loads/external", self._on_loads)):
+            self.create_subscription(msg_type, topic, self._counted(on), q)
         self.create_timer(1.0 / max(float(p["flush_rate"]), 0.1), self.flush)
+
+    def _counted(self, on):
+        def take(msg):
+            self.taken += 1
+            on(msg)
+        return take
 
     # ------------------------------------------------------------- where the data goes
 
@@ -178,15 +188,13 @@ class RerunBridge(Node):
         offsets = [int(x) for x in np.concatenate([[0], np.cumsum(counts)[:-1]])]
         case = self.case
         if case is not None:
-            from ..core import structure as stc
-
-            if stc.assemble(case).n_nodes != sum(counts):
+            if len(self.case_positions) != sum(counts):
                 self.get_logger().warn(f"case {case.name} has another node count than beam/state: not used")
                 case = None
         sc = rv.Scene.for_beam(first["member_names"], counts, br.arclength(first["positions"], offsets, counts, case),
                                case, self.p["strain"])
         sc.strain_limit = float(self.p["strain_limit"])
-        ref = br.undeformed_tip(case, sum(counts), sc.tip_node) if case is not None else None
+        ref = br.undeformed_tip(case, sum(counts), sc.tip_node, self.case_positions) if case is not None else None
         if ref is None:  # the first sample, in the body frame
             P, R = np.zeros(3), np.eye(3)
             if first["body"] is not None:
@@ -292,6 +300,11 @@ def main(args=None) -> int:
         stopping.spin(node)
         return 0
     except stopping.StopRequested as e:
+        # what reached the bridge before the signal goes into the recording: a run that just ended has its
+        # last samples still queued here
+        stopping.ignore()
+        if node is not None:
+            stopping.drain(node, lambda: node.taken)
         return e.code
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         return 0

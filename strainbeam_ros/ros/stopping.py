@@ -96,6 +96,27 @@ def spin(node, period: float = 0.1) -> None:
         executor.remove_node(node)
 
 
+def drain(node, taken, quiet_s: float = 0.2, limit_s: float = 2.0) -> None:
+    """After a stop: serve the messages that had already arrived (a bridge stopped right after the run ends
+    still has its last samples in the queue), until `taken()` (a count of messages handled) stays the same
+    for `quiet_s`, or `limit_s` in all.  Call after ignore(): no signal interrupts it."""
+    import time
+
+    import rclpy.executors
+
+    executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        end = time.monotonic() + limit_s
+        n, since = taken(), time.monotonic()
+        while node.context.ok() and time.monotonic() < end and time.monotonic() - since < quiet_s:
+            executor.spin_once(timeout_sec=0.02)
+            if taken() != n:
+                n, since = taken(), time.monotonic()
+    finally:
+        executor.remove_node(node)
+
+
 def run(make_node, args=None) -> int:
     """The whole `main()` of a node that only spins: init without rclpy's handlers, ours installed,
     spin until a stop, then destroy the node and shut the context down; returns the exit code."""
