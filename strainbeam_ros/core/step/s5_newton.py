@@ -5,8 +5,7 @@ entered once per step: predictor (linear extrapolation of the last two steps' ac
 { q, q_dot, beta from x by the recursion -> pose (rigid_body.advance_pose) -> s4_residual.evaluate
 (stages 1-2) -> r = M x + f -> iteration matrix if stale -> dx = -S^-1 r -> convergence } ->
 accept the last evaluated iterate.  Modified Newton: S = M + g'C + b'K is formed at a predictor
-and reused over following steps (it sets the convergence rate, never the converged solution); within a
-step, a copy of its inverse learns from every sub-iteration by Broyden's update (below).
+and reused over following steps (it sets the convergence rate, never the converged solution).
 """
 from __future__ import annotations
 
@@ -77,37 +76,6 @@ def motion(L, Sy, W, Ae, SA, x, out):
 
 
 @njit(cache=True)
-def broyden(H, s, y, Hy, sH):
-    """H <- H + (s - H y) (s^T H) / (s^T H y): Broyden's ("good") update of the inverse iteration matrix H
-    after an increment s that changed the residual by y (Broyden, Math. Comp. 19, 1965: the rank-one secant
-update, here of the inverse by Sherman-Morrison).
-    The updated H maps y to s exactly and is unchanged on what is orthogonal to H^T s, so within a step the
-    reused matrix picks up, one direction per sub-iteration, the derivatives it leaves out (of M, of the
-    gyroscopic terms, of the loads) and its drift since it was formed: fewer sub-iterations and fewer
-    refreshes where a large-amplitude motion sets the rate (hale_wing_aero's LCO).  The step works on a copy:
-    carried over to later steps, the updates slowed the free beam's iteration.
-    Skipped when s^T H y is not clear of round-off.  Returns whether H changed."""
-    n = H.shape[0]
-    Hy[:] = np.dot(H, y)
-    sH[:] = np.dot(s, H)
-    d = 0.0
-    ns = 0.0
-    nh = 0.0
-    for i in range(n):
-        d += s[i] * Hy[i]
-        ns += s[i] * s[i]
-        nh += Hy[i] * Hy[i]
-    if not (abs(d) > 1e-10 * np.sqrt(ns * nh)) or not np.isfinite(d):
-        return False
-    for i in range(n):
-        c = (s[i] - Hy[i]) / d
-        if c != 0.0:
-            for j in range(n):
-                H[i, j] += c * sH[j]
-    return True
-
-
-@njit(cache=True)
 def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangent_max_age,
          q, qd, qdd, a, u, u_dot, a_u, zeta, P_B, x_prev, has_prev,
          Sinv, tangent_state, out_x, out_q, out_qd, out_a, out_u, out_au, out_zeta, out_P, drift_tol, out_motion):
@@ -148,14 +116,7 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
     au1 = np.empty(nu)
     r = np.empty(n)
     dx = np.empty(n)
-    r_prev = np.empty(n)  # the last iterate's residual and the increment taken from it (Broyden)
-    dx_prev = np.empty(n)
-    y = np.empty(n)
-    Hy = np.empty(n)
-    sH = np.empty(n)
     S = np.empty((n, n))
-    H = np.empty((n, n))
-    own = False
     scale_f = 1e-300
     res = np.inf
     zeta1 = zeta.copy()
@@ -198,15 +159,7 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             fresh = True
             formed_at = it
             age = 0.0
-            own = False
-        elif it > 1:
-            if not own:  # the step's own copy: the stored matrix stays the modified-Newton one
-                H[:, :] = Sinv
-                own = True
-            for i in range(n):
-                y[i] = r[i] - r_prev[i]
-            broyden(H, dx_prev, y, Hy, sH)
-        dx[:] = np.dot(H if own else Sinv, r)  # BLAS gemv: with Broyden's two, the O(n^2) operations of a sub-iteration
+        dx[:] = np.dot(Sinv, r)  # BLAS gemv: the one O(n^2) operation of a sub-iteration
         rn = 0.0
         dn = 0.0
         xn = 0.0
@@ -245,7 +198,5 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             stale = True  # a stale matrix is slowing the iteration: refresh it at the next iterate
         for i in range(n):
             x[i] += dx[i]
-            r_prev[i] = r[i]
-            dx_prev[i] = dx[i]
     tangent_state[0] = 0.0
     return NOT_CONVERGED, max_it, res
