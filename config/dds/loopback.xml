@@ -3,7 +3,7 @@
      loopback interface, data between processes of one host through shared memory.  Applied by
      strainbeam_ros/ros/dds.py with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT: with LOCALHOST, rmw_fastrtps
      appends a UDPv4 transport of its own without an interface whitelist (bound to 0.0.0.0 and the
-     LAN address), so the range is left to this profile.  `strainbeam launch` with its network option does not
+     LAN address), so the range is left to this profile.  `strainbeam launch ... --network` does not
      apply it.  Discovery: no multicast; unicast announcements to the well-known ports of the first
      32 participants of the domain on 127.0.0.1 (what LOCALHOST does, on loopback only). -->
 <dds>
@@ -47,17 +47,5 @@
         </builtin>
       </rtps>
     </participant>
-    <!-- A reliable writer asks its readers to acknowledge every heartbeat period (Fast DDS: 3 s): a node that
-         waits at its end until a recorder has everything (ros/stopping.flush) waited up to 3 s for the next
-         one, and a lost sample on a loaded machine was repaired that late.  On loopback a heartbeat each
-         100 ms costs nothing (a few dozen bytes per writer and reader). -->
-    <data_writer profile_name="strainbeam_writer" is_default_profile="true">
-      <times>
-        <heartbeatPeriod>
-          <sec>0</sec>
-          <nanosec>100000000</nanosec>
-        </heartbeatPeriod>
-      </times>
-    </data_writer>
   </profiles>
 </dds>
