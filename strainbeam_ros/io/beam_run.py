@@ -254,10 +254,9 @@ def undeformed_positions(case) -> np.ndarray:
     return stc.kinematics(asm, asm.eps0).p @ _R_ROS_PAPER.T
 
 
-def undeformed_tip(case, n_nodes: int, tip_node: int, positions: np.ndarray | None = None) -> np.ndarray | None:
-    """The case's undeformed tip position in the body frame (REP-103 axes), None if the node count differs;
-    `positions`: undeformed_positions(case), if already at hand."""
-    p = undeformed_positions(case) if positions is None else positions
+def undeformed_tip(case, n_nodes: int, tip_node: int) -> np.ndarray | None:
+    """The case's undeformed tip position in the body frame (REP-103 axes), None if the node count differs."""
+    p = undeformed_positions(case)
     if len(p) != n_nodes:
         return None
     return p[tip_node]

@@ -194,7 +194,8 @@ class RerunBridge(Node):
         sc = rv.Scene.for_beam(first["member_names"], counts, br.arclength(first["positions"], offsets, counts, case),
                                case, self.p["strain"])
         sc.strain_limit = float(self.p["strain_limit"])
-        ref = br.undeformed_tip(case, sum(counts), sc.tip_node, self.case_positions) if case is not None else None
+        # the case's node count matches (checked above): its undeformed tip, in the body frame
+        ref = self.case_positions[sc.tip_node] if case is not None else None
         if ref is None:  # the first sample, in the body frame
             P, R = np.zeros(3), np.eye(3)
             if first["body"] is not None:

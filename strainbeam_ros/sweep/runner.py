@@ -195,10 +195,15 @@ class Progress:
             sys.stderr.flush()
 
 
+def _done(out) -> dict[str, dict]:
+    """{point hash: row} of the points out/results.parquet holds as done (status ok)."""
+    old, _ = read_results(out)
+    return {r["hash"]: r for r in old if r.get("status") == "ok"}
+
+
 def remaining(spec: Spec, out) -> int:
     """How many of `spec`'s points are not done in `out` (the ones run_sweep would submit)."""
-    old, _ = read_results(out)
-    done = {r["hash"] for r in old if r.get("status") == "ok"}
+    done = _done(out)
     return sum(1 for p in spec.points if p.hash not in done)
 
 
@@ -214,8 +219,7 @@ def run_sweep(spec: Spec, out, client, keep_runs: bool = False, retries: int = 2
 
     _atomic_write(out / SPEC_COPY, spec.text.encode())
     meta = _metadata(spec, info)
-    old, _ = read_results(out)
-    done = {r["hash"]: r for r in old if r.get("status") == "ok"}
+    done = _done(out)
     rows: dict[int, dict] = {}
     by_hash: dict[str, list[Point]] = {}
     for p in spec.points:

@@ -15,12 +15,18 @@ print(json.dumps({"code": code, "modules": sorted(sys.modules)}))
 """
 
 
-def _modules(*argv):
+def _probe(*argv):
+    """(exit code of the command, the modules it imported, its stderr)."""
     out = subprocess.run([sys.executable, "-c", PROBE, *argv], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout.strip().splitlines()[-1])
-    assert res["code"] == 0
-    return set(res["modules"])
+    return res["code"], set(res["modules"]), out.stderr
+
+
+def _modules(*argv):
+    code, mods, err = _probe(*argv)
+    assert code == 0, err
+    return mods
 
 
 def test_a_structural_run_imports_no_aerodynamics_and_no_ros():
@@ -46,13 +52,10 @@ def _imported_by(code):
 
 def test_a_bad_case_is_answered_without_loading_the_solvers():
     # the one-line error of a wrong --set comes before the compiled step (numba, scipy) is imported
-    probe = PROBE.replace('assert res["code"] == 0', "")
-    out = subprocess.run([sys.executable, "-c", probe, "modes", "cantilever_1m", "--set", "no.such.key=1"],
-                         capture_output=True, text=True, timeout=600)
-    res = json.loads(out.stdout.strip().splitlines()[-1])
-    assert res["code"] == 2 and "no: unknown key" in out.stderr, out.stderr
+    code, mods, err = _probe("modes", "cantilever_1m", "--set", "no.such.key=1")
+    assert code == 2 and "no: unknown key" in err, err
     for name in ("numba", "scipy.linalg", "strainbeam_ros.core.solvers", "strainbeam_ros.core.step"):
-        assert name not in res["modules"], name
+        assert name not in mods, name
 
 
 def test_the_recorder_and_the_replay_node_load_no_solver():
