@@ -426,8 +426,9 @@ def test_after_sigkill_at_most_the_open_chunk_is_lost(tmp_path):
     info = bag.repair(tmp_path / "b", tmp_path / "fixed")
     got = [m.log_time_ns for m in bag.read_messages(tmp_path / "fixed")]
     assert got == [k * STEP_NS for k in range(len(got))]  # a prefix, nothing reordered or torn
-    lost_span = reported * STEP_NS - (got[-1] + STEP_NS)
-    assert 0 <= lost_span < bound_ns, (reported, len(got))
+    # steps 0..reported were returned from; one more may have been written before its line was printed
+    lost = reported + 1 - len(got)
+    assert -1 <= lost and lost * STEP_NS < bound_ns, (reported, len(got))
     assert info.finalized
 
 
