@@ -30,28 +30,56 @@ LARGE_SYSTEM = 256
 
 
 @njit(cache=True)
-def invert(S, m, N, out):
-    """out = S^-1 for S = [[A, B], [C, D]] with A (m, m) and D block-diagonal in N x N blocks (the inflow
-    states: Eq. 14 couples each strip's states only), by the Schur complement A - B D^-1 C: an m x m
-    inverse and the blocks', instead of the whole matrix's."""
+def factor(S, m, N, out):
+    """Store in out (n, n) what `solve` needs of S^-1 for S = [[A, B], [C, D]], A (m, m) and D block-diagonal
+    in N x N blocks (the inflow states: Eq. 14 couples each strip's states only), by the Schur complement
+    A - B D^-1 C: its m x m inverse and D's blocks', never the whole n x n inverse (whose products cost
+    four times the rest: hale_wing_aero, m = 80, n = 200).  Packed flat and contiguous (BLAS): Sc =
+    (A - B D^-1 C)^-1, B D^-1, D^-1 C, then D's inverted blocks; with m == n, out = S^-1."""
     n = S.shape[0]
     if m == n:
         out[:, :] = np.linalg.inv(S)
         return
-    A = S[:m, :m]
-    B = S[:m, m:]
-    C = S[m:, :m]
-    Dinv = np.zeros((n - m, n - m))
+    Sc, BD, DC, Di = _parts(out, m, N)
+    for k in range((n - m) // N):
+        a = m + k * N
+        Dk = np.linalg.inv(np.ascontiguousarray(S[a:a + N, a:a + N]))
+        Di[k] = Dk
+        DC[k * N:(k + 1) * N] = np.dot(Dk, np.ascontiguousarray(S[a:a + N, :m]))
+        BD[:, k * N:(k + 1) * N] = np.dot(np.ascontiguousarray(S[:m, a:a + N]), Dk)
+    Sc[:, :] = np.linalg.inv(np.ascontiguousarray(S[:m, :m]) - np.dot(BD, np.ascontiguousarray(S[m:, :m])))
+
+
+@njit(cache=True)
+def _parts(F, m, N):
+    n = F.shape[0]
+    f = F.reshape(-1)
+    o1 = m * m
+    o2 = o1 + m * (n - m)
+    o3 = o2 + (n - m) * m
+    return (f[:o1].reshape((m, m)), f[o1:o2].reshape((m, n - m)), f[o2:o3].reshape((n - m, m)),
+            f[o3:o3 + (n - m) * N].reshape(((n - m) // N, N, N)))
+
+
+@njit(cache=True)
+def solve(F, m, N, r, out):
+    """out = S^-1 r from `factor`'s F: x1 = Sc (r1 - B D^-1 r2), x2 = D^-1 r2 - D^-1 C x1."""
+    n = F.shape[0]
+    if m == n:
+        out[:] = np.dot(F, r)  # BLAS gemv: the one O(n^2) operation of a sub-iteration
+        return
+    Sc, BD, DC, Di = _parts(F, m, N)
+    r2 = np.ascontiguousarray(r[m:])
+    x1 = np.dot(Sc, r[:m] - np.dot(BD, r2))
+    x2 = np.dot(DC, x1)
     for k in range((n - m) // N):
         a = k * N
-        Dinv[a:a + N, a:a + N] = np.linalg.inv(S[m + a:m + a + N, m + a:m + a + N])
-    DC = np.dot(Dinv, np.ascontiguousarray(C))
-    BD = np.dot(np.ascontiguousarray(B), Dinv)
-    Sc = np.linalg.inv(np.ascontiguousarray(A) - np.dot(np.ascontiguousarray(B), DC))
-    out[:m, :m] = Sc
-    out[:m, m:] = -np.dot(Sc, BD)
-    out[m:, :m] = -np.dot(DC, Sc)
-    out[m:, m:] = Dinv + np.dot(DC, np.dot(Sc, BD))
+        for i in range(N):
+            v = 0.0
+            for j in range(N):
+                v += Di[k, i, j] * r2[a + j]
+            out[m + a + i] = v - x2[a + i]
+    out[:m] = x1
 
 
 @njit(cache=True)
@@ -154,12 +182,12 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             scale_f = max(np.sqrt(nr), np.sqrt(nf), fscale, 1e-300)
         if stale:
             k4.iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t1, C_BG, P1, S)
-            invert(S, nq + Sy.n_body, Ae.N, Sinv)  # the inflow states (if any) follow q and beta
+            factor(S, nq + Sy.n_body, Ae.N, Sinv)  # the inflow states (if any) follow q and beta
             stale = False
             fresh = True
             formed_at = it
             age = 0.0
-        dx[:] = np.dot(Sinv, r)  # BLAS gemv: the one O(n^2) operation of a sub-iteration
+        solve(Sinv, nq + Sy.n_body, Ae.N, r, dx)
         rn = 0.0
         dn = 0.0
         xn = 0.0
