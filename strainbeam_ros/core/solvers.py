@@ -381,7 +381,7 @@ def _run_blocks(system, case, s: ga.State, dt, n_steps, params, tip, ref, record
     u, u_dot, a_u = (np.array(v, float) for v in (s.u, s.u_dot, s.a_u))
     zeta, P_B = np.array(s.pose.zeta, float), np.array(s.pose.P_B, float)
     x_prev = np.zeros(nq + nu)
-    tan = ga._CompiledTangent(nq + nu)
+    tan = ga._tangent(system, params)
     has_prev = False
     done = 0
     Nn = system.asm.n_nodes

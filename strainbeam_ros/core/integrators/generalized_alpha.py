@@ -16,9 +16,10 @@ omega*h << 1 is O((omega h)^3), so resolved modes keep their energy.
 
 The sub-iterations use the iteration matrix S = M + g' C + b' K (g' = h g (1-af)/(1-am),
 b' = h^2 b (1-af)/(1-am)), factored at a predictor and reused over following steps
-until it is `tangent_max_age` steps old or a step needs more than
-`tangent_refresh_iterations` sub-iterations (it changes the convergence rate, not the
-converged solution); a system of at most SMALL_SYSTEM unknowns (a modal solution)
+until it is `tangent_max_age` steps old or (this loop) a step needs more than
+`tangent_refresh_iterations` sub-iterations, or (the compiled step, step.s5_newton) the
+sub-iterations its steps needed beyond a fresh matrix's add up to the price of a refresh
+(it changes the convergence rate, not the converged solution); a system of at most SMALL_SYSTEM unknowns (a modal solution)
 forms it at every step's predictor, which costs less than one residual evaluation:
 the derivatives of M, of the gyroscopic terms and of the loads are left out, so
 the iteration converges linearly, fast for the step sizes that resolve the motion.
@@ -45,6 +46,11 @@ class AlphaParams:
     tolerance: float = 1e-8
     tangent_max_age: int = 200  # steps a factored iteration matrix may be reused
     tangent_refresh_iterations: int = 4  # refresh after a step that needed more sub-iterations
+    # the compiled step's price of a refresh, in sub-iterations per strain column of S (s5_newton.step's
+    # excess rule). Measured: one column costs ~0.2 sub-iterations (hale_wing_aero, 80 strains: 1.6 ms
+    # to form and factor S, 0.07 ms a sub-iteration), but 0.1 ran fastest (HALE 100 s: 7.4 s at 0.1,
+    # 8.4 s at 0.25, 8.8 s at 0.5; the cantilever and the free beam alike within noise)
+    refresh_cost_per_column: float = 0.1
 
     @classmethod
     def of(cls, transient) -> "AlphaParams":
@@ -182,9 +188,15 @@ class _CompiledTangent:
     sets the convergence rate."""
     __slots__ = ("Sinv", "state")
 
-    def __init__(self, n: int):
+    def __init__(self, n: int, refresh_cost: float):
         self.Sinv = np.zeros((n, n))
-        self.state = np.zeros(4)
+        self.state = np.zeros(6)
+        self.state[5] = refresh_cost
+
+
+def _tangent(system, params: AlphaParams) -> _CompiledTangent:
+    """A fresh cache for `system`, with the price of a refresh its steps weigh the excess against."""
+    return _CompiledTangent(system.nq + system.nu, params.refresh_cost_per_column * system.nq)
 
 
 def _kernel_step(L, Sy, X, W, Ae, AI, SA, s: State, dt: float, params: AlphaParams, tan, drift_tol, motion):
@@ -227,7 +239,7 @@ def _step_compiled(system: BeamSystem, s: State, dt: float, params: AlphaParams,
     t1 = s.t + dt
     X = step_inputs_arrays(system, t1, inputs)
     AI = system.aero_inputs(t1, inputs)
-    tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _CompiledTangent(system.nq + system.nu)
+    tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _tangent(system, params)
     status, it, res, new = _kernel_step(L, Sy, X, W, Ae, AI, SA, s, dt, params, tan, 0.0, np.empty((0, 24)))
     if new is None:
         raise ConvergenceError(s.index + 1, t1, res, it)
@@ -263,7 +275,7 @@ def load_compiled_step(system, s: State, dt: float, params: AlphaParams) -> bool
     else:
         return False
     _kernel_step(L, Sy, X, W, Ae, AI, SA, s, dt, replace(params, max_iterations=0),
-                 _CompiledTangent(system.nq + system.nu), 0.0, motion)
+                 _tangent(system, params), 0.0, motion)
     return True
 
 
@@ -299,7 +311,7 @@ def _step_partitioned(system, s: State, dt: float, params: AlphaParams, inputs):
     X = step_inputs_arrays(base, t1, inputs)
     AI0 = model.kernel_inputs(t1, defl, wind)
     C_BG = np.ascontiguousarray(s.pose.C_GB.T)
-    tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _CompiledTangent(system.nq + system.nu)
+    tan = s.tangent if isinstance(s.tangent, _CompiledTangent) else _tangent(system, params)
     motion = np.empty((Ae.n_strips, 24))
     lin = coupling.for_step(step_no, t1, defl, wind)
 

@@ -23,10 +23,6 @@ CONVERGED, NOT_CONVERGED, NOT_FINITE, NEED_LINEARIZATION, DRIFTED = 0, 1, 2, 3, 
 # its columns cost less than one residual evaluation and the exact-at-the-predictor matrix saves
 # sub-iterations (cantilever, 3 modes: 2.14 instead of 2.74 per step)
 SMALL_SYSTEM = 24
-# above this many unknowns forming the matrix costs ~n residual columns plus an O(n^3) inverse, i.e.
-# more than a hundred sub-iterations: a step may take two more sub-iterations before it is refreshed
-# (cantilever at 160 elements: 2.26 -> 1.60 ms per step; at 20 elements the refresh at 4 is cheaper)
-LARGE_SYSTEM = 256
 
 
 @njit(cache=True)
@@ -108,7 +104,8 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
          q, qd, qdd, a, u, u_dot, a_u, zeta, P_B, x_prev, has_prev,
          Sinv, tangent_state, out_x, out_q, out_qd, out_a, out_u, out_au, out_zeta, out_P, drift_tol, out_motion):
     """Advance one step of size h to t1.  tangent_state = [valid, age, h of the stored S^-1, sub-iterations
-    of the last step that formed it at its predictor]; updated.
+    of the last step that formed it at its predictor, excess sub-iterations since, the cost of a refresh in
+    sub-iterations]; updated (but the last).
     Writes the accepted accelerations x = (q_ddot, u_dot), q, q_dot, a, u, a_u, pose into out_*.
     Returns (status, iterations, relative residual)."""
     am, af, g, b = coeffs[0], coeffs[1], coeffs[2], coeffs[3]
@@ -125,12 +122,13 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             x[i] = 2.0 * x[i] - x_prev[i]
     gp = h * g * (1 - af) / (1 - am)
     bp = h * h * b * (1 - af) / (1 - am)
-    if n > LARGE_SYSTEM:
-        refresh_it = refresh_it + 2
-    # a reused matrix is refreshed when its step needs more sub-iterations than a fresh one did
-    # (tangent_state[3], measured at the last refresh) or than refresh_it: where the left-out
-    # derivatives set the rate (a large-amplitude LCO: ~5 per step), refreshing would not help
-    thr = max(refresh_it, int(tangent_state[3]) + 1)
+    # a reused matrix costs the sub-iterations its steps need beyond what a fresh one achieved
+    # (tangent_state[3], measured at the last refresh); it is refreshed once that excess, summed since
+    # the refresh (tangent_state[4]), reaches what a refresh costs in sub-iterations (tangent_state[5]):
+    # the ski-rental rule, so the stale matrix never costs more than twice the refreshes that would
+    # have saved it.  A step whose stale matrix needs refresh_it more sub-iterations than a fresh one
+    # is refreshed at once: a matrix that far off may not converge at all
+    thr = max(refresh_it, int(tangent_state[3]) + 1) + refresh_it
     reuse = (tangent_state[0] > 0 and tangent_state[1] < tangent_max_age and tangent_state[2] == h
              and n > SMALL_SYSTEM)
     stale = not reuse
@@ -147,6 +145,7 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
     S = np.empty((n, n))
     scale_f = 1e-300
     res = np.inf
+    res_first = np.inf
     zeta1 = zeta.copy()
     P1 = P_B.copy()
     for it in range(1, max_it + 1):
@@ -169,7 +168,10 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             # drift_tol) or no linearization at all hands the motion back for a new one
             if AI.lin_L0.shape[0] == 0 or (it > 1 and W.scal[1] > drift_tol):
                 motion(L, Sy, W, Ae, SA, x, out_motion)
-                tangent_state[0] = 0.0 if AI.lin_L0.shape[0] == 0 else tangent_state[0]
+                # a reused matrix that let the iterate drift is refreshed for the retry: otherwise
+                # the retry from the same predictor drifts again (node-mode LCO, t = 17.8 s)
+                if AI.lin_L0.shape[0] == 0 or not fresh:
+                    tangent_state[0] = 0.0
                 return (NEED_LINEARIZATION if AI.lin_L0.shape[0] == 0 else DRIFTED), it, 0.0
         k4.linear(L, Sy, W, Ae, AI, SA, x, r)
         nr = 0.0
@@ -178,6 +180,9 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             nr += r[i] * r[i]
             r[i] += W.f[i]
             nf += W.f[i] * W.f[i]
+        if not (np.isfinite(nr) and np.isfinite(nf)):
+            tangent_state[0] = 0.0  # before a matrix is formed from it: LAPACK refuses NaN
+            return NOT_FINITE, it, np.inf
         if it == 1:
             scale_f = max(np.sqrt(nr), np.sqrt(nf), fscale, 1e-300)
         if stale:
@@ -216,14 +221,17 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             out_P[:] = P1
             if formed_at == 1:
                 tangent_state[3] = it  # what a matrix fresh at the predictor achieves
-                thr = max(refresh_it, it + 1)
-            keep = it <= thr
-            tangent_state[0] = 1.0 if keep else 0.0
+            excess = 0.0 if fresh else tangent_state[4] + max(0.0, it - tangent_state[3])
+            tangent_state[4] = excess
+            tangent_state[0] = 1.0 if excess < tangent_state[5] else 0.0
             tangent_state[1] = age
             tangent_state[2] = h
             return CONVERGED, it, res
-        if it == thr and not fresh and age > 0:
+        if not fresh and age > 0 and (it == thr or res > res_first
+                                      or tangent_state[4] + it - tangent_state[3] >= tangent_state[5]):
             stale = True  # a stale matrix is slowing the iteration: refresh it at the next iterate
+        if it == 1:
+            res_first = res
         for i in range(n):
             x[i] += dx[i]
     tangent_state[0] = 0.0
