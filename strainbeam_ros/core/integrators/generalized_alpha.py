@@ -46,11 +46,15 @@ class AlphaParams:
     tolerance: float = 1e-8
     tangent_max_age: int = 200  # steps a factored iteration matrix may be reused
     tangent_refresh_iterations: int = 4  # refresh after a step that needed more sub-iterations
-    # the compiled step's price of a refresh, in sub-iterations per strain column of S (s5_newton.step's
-    # excess rule). Measured: one column costs ~0.2 sub-iterations (hale_wing_aero, 80 strains: 1.6 ms
-    # to form and factor S, 0.07 ms a sub-iteration), but 0.1 ran fastest (HALE 100 s: 7.4 s at 0.1,
-    # 8.4 s at 0.25, 8.8 s at 0.5; the cantilever and the free beam alike within noise)
+    # the compiled step's price of a refresh in sub-iterations (s5_newton.step's excess rule), for nq
+    # strain unknowns: refresh_cost_per_column nq for S's columns (each ~ a sub-iteration's linear
+    # part) + refresh_cost_quadratic nq^2 for its O(nq^3) inverse against an O(nq) sub-iteration.
+    # Measured: a column costs ~0.2 sub-iterations (hale_wing_aero, 80 strains: 1.6 ms to form and
+    # factor S, 0.07 ms a sub-iteration), but 0.1 ran fastest (HALE 100 s: 7.4 s at 0.1, 8.4 s at
+    # 0.25, 8.8 s at 0.5); the quadratic term keeps the cantilever at 160 elements (a refresh ~100
+    # sub-iterations) from refreshing more often than it pays
     refresh_cost_per_column: float = 0.1
+    refresh_cost_quadratic: float = 3e-4
 
     @classmethod
     def of(cls, transient) -> "AlphaParams":
@@ -196,7 +200,8 @@ class _CompiledTangent:
 
 def _tangent(system, params: AlphaParams) -> _CompiledTangent:
     """A fresh cache for `system`, with the price of a refresh its steps weigh the excess against."""
-    return _CompiledTangent(system.nq + system.nu, params.refresh_cost_per_column * system.nq)
+    return _CompiledTangent(system.nq + system.nu, params.refresh_cost_per_column * system.nq
+                            + params.refresh_cost_quadratic * system.nq ** 2)
 
 
 def _kernel_step(L, Sy, X, W, Ae, AI, SA, s: State, dt: float, params: AlphaParams, tan, drift_tol, motion):

@@ -23,6 +23,11 @@ CONVERGED, NOT_CONVERGED, NOT_FINITE, NEED_LINEARIZATION, DRIFTED = 0, 1, 2, 3, 
 # its columns cost less than one residual evaluation and the exact-at-the-predictor matrix saves
 # sub-iterations (cantilever, 3 modes: 2.14 instead of 2.74 per step)
 SMALL_SYSTEM = 24
+# a reused matrix whose sub-iterate's residual exceeds the step's first one by this factor is refreshed
+# within the step: it is diverging (a free beam turning fast went to NaN on one).  Not at 1: a
+# modified-Newton residual may rise for an iterate or two and still converge, and refreshing then
+# cost the cantilever at 160 elements 40 % (1.7 -> 2.4 ms per step)
+DIVERGING = 10.0
 
 
 @njit(cache=True)
@@ -221,14 +226,18 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             out_P[:] = P1
             if formed_at == 1:
                 tangent_state[3] = it  # what a matrix fresh at the predictor achieves
-            excess = 0.0 if fresh else tangent_state[4] + max(0.0, it - tangent_state[3])
+            # not below refresh_it - 1: the step right after a refresh can be luckier than any fresh
+            # matrix keeps up (the cantilever at 160 elements: 2 there, 3.9 on average)
+            base = max(tangent_state[3], refresh_it - 1.0)
+            excess = 0.0 if fresh else tangent_state[4] + max(0.0, it - base)
             tangent_state[4] = excess
             tangent_state[0] = 1.0 if excess < tangent_state[5] else 0.0
             tangent_state[1] = age
             tangent_state[2] = h
             return CONVERGED, it, res
-        if not fresh and age > 0 and (it == thr or res > res_first
-                                      or tangent_state[4] + it - tangent_state[3] >= tangent_state[5]):
+        if not fresh and age > 0 and (it == thr or res > DIVERGING * res_first
+                                      or tangent_state[4] + it - max(tangent_state[3], refresh_it - 1.0)
+                                      >= tangent_state[5]):
             stale = True  # a stale matrix is slowing the iteration: refresh it at the next iterate
         if it == 1:
             res_first = res
