@@ -131,9 +131,9 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
     # (tangent_state[3], measured at the last refresh); it is refreshed once that excess, summed since
     # the refresh (tangent_state[4]), reaches what a refresh costs in sub-iterations (tangent_state[5]):
     # the ski-rental rule, so the stale matrix never costs more than twice the refreshes that would
-    # have saved it.  A step whose stale matrix needs refresh_it more sub-iterations than a fresh one
-    # is refreshed at once: a matrix that far off may not converge at all
-    thr = max(refresh_it, int(tangent_state[3]) + 1) + refresh_it
+    # have saved it.  A step whose stale matrix needs two more sub-iterations than a fresh one (or
+    # than refresh_it) is refreshed at once: a matrix that far off may not converge at all
+    thr = max(refresh_it, int(tangent_state[3]) + 1) + 2
     reuse = (tangent_state[0] > 0 and tangent_state[1] < tangent_max_age and tangent_state[2] == h
              and n > SMALL_SYSTEM)
     stale = not reuse
@@ -153,95 +153,111 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
     res_first = np.inf
     zeta1 = zeta.copy()
     P1 = P_B.copy()
-    for it in range(1, max_it + 1):
-        for i in range(nq):
-            a1[i] = ((1 - af) * x[i] + af * qdd[i] - am * a[i]) / (1 - am)
-            q1[i] = q[i] + h * qd[i] + h * h * ((0.5 - b) * a[i] + b * a1[i])
-            qd1[i] = qd[i] + h * ((1 - g) * a[i] + g * a1[i])
-        for i in range(nu):
-            au1[i] = ((1 - af) * x[nq + i] + af * u_dot[i] - am * a_u[i]) / (1 - am)
-            u1[i] = u[i] + h * ((1 - g) * a_u[i] + g * au1[i])
-        if Sy.n_body:
-            zeta1, P1 = advance_pose(zeta, P_B, u[0:6], u1[0:6], h)
-        C_BG = quat_to_matrix(zeta1).T.copy()
-        # np.bool_, not a literal True: numba would type it Literal[bool] and compile evaluate's whole
-        # tree a second time beside the bool one Python calls (statics, modes)
-        fscale = k4.evaluate(L, Sy, X, W, q1, qd1, u1, C_BG, P1, np.bool_(True), 1.0, Ae, AI, SA, t1)
-        if AI.lin_active:
-            # the partitioned loads, linearized by the aero side about a motion: the predictor runs on
-            # whatever it was given; an iterate that moved too far from it (first-order change above
-            # drift_tol) or no linearization at all hands the motion back for a new one
-            if AI.lin_L0.shape[0] == 0 or (it > 1 and W.scal[1] > drift_tol):
-                motion(L, Sy, W, Ae, SA, x, out_motion)
-                # a reused matrix that let the iterate drift is refreshed for the retry: otherwise
-                # the retry from the same predictor drifts again (node-mode LCO, t = 17.8 s)
-                if AI.lin_L0.shape[0] == 0 or not fresh:
-                    tangent_state[0] = 0.0
-                return (NEED_LINEARIZATION if AI.lin_L0.shape[0] == 0 else DRIFTED), it, 0.0
-        k4.linear(L, Sy, W, Ae, AI, SA, x, r)
-        nr = 0.0
-        nf = 0.0
-        for i in range(n):
-            nr += r[i] * r[i]
-            r[i] += W.f[i]
-            nf += W.f[i] * W.f[i]
-        if not (np.isfinite(nr) and np.isfinite(nf)):
-            tangent_state[0] = 0.0  # before a matrix is formed from it: LAPACK refuses NaN
-            return NOT_FINITE, it, np.inf
-        if it == 1:
-            scale_f = max(np.sqrt(nr), np.sqrt(nf), fscale, 1e-300)
-        if stale:
-            k4.iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t1, C_BG, P1, S)
-            factor(S, nq + Sy.n_body, Ae.N, Sinv)  # the inflow states (if any) follow q and beta
-            stale = False
-            fresh = True
-            formed_at = it
-            age = 0.0
-        solve(Sinv, nq + Sy.n_body, Ae.N, r, dx)
-        rn = 0.0
-        dn = 0.0
-        xn = 0.0
-        for i in range(n):
-            s = -dx[i]
-            dx[i] = s
-            rn += r[i] * r[i]
-            dn += s * s
-            xn += (x[i] + s) * (x[i] + s)
-        res = np.sqrt(rn) / scale_f
-        dxn = np.sqrt(dn) / max(np.sqrt(xn), 1e-12)
-        if not (np.isfinite(res) and np.isfinite(dxn)):
-            tangent_state[0] = 0.0
-            return NOT_FINITE, it, res
-        if dxn < tol or res < tol:
+    x0 = x.copy()
+    done = 0  # sub-iterations of an attempt given up
+    for attempt in range(2):
+        for it in range(1, max_it + 1):
+            for i in range(nq):
+                a1[i] = ((1 - af) * x[i] + af * qdd[i] - am * a[i]) / (1 - am)
+                q1[i] = q[i] + h * qd[i] + h * h * ((0.5 - b) * a[i] + b * a1[i])
+                qd1[i] = qd[i] + h * ((1 - g) * a[i] + g * a1[i])
+            for i in range(nu):
+                au1[i] = ((1 - af) * x[nq + i] + af * u_dot[i] - am * a_u[i]) / (1 - am)
+                u1[i] = u[i] + h * ((1 - g) * a_u[i] + g * au1[i])
+            if Sy.n_body:
+                zeta1, P1 = advance_pose(zeta, P_B, u[0:6], u1[0:6], h)
+            C_BG = quat_to_matrix(zeta1).T.copy()
+            # np.bool_, not a literal True: numba would type it Literal[bool] and compile evaluate's whole
+            # tree a second time beside the bool one Python calls (statics, modes)
+            fscale = k4.evaluate(L, Sy, X, W, q1, qd1, u1, C_BG, P1, np.bool_(True), 1.0, Ae, AI, SA, t1)
             if AI.lin_active:
-                motion(L, Sy, W, Ae, SA, x, out_motion)
+                # the partitioned loads, linearized by the aero side about a motion: the predictor runs on
+                # whatever it was given; an iterate that moved too far from it (first-order change above
+                # drift_tol) or no linearization at all hands the motion back for a new one
+                if AI.lin_L0.shape[0] == 0 or (it > 1 and W.scal[1] > drift_tol):
+                    motion(L, Sy, W, Ae, SA, x, out_motion)
+                    # a reused matrix that let the iterate drift is refreshed for the retry: otherwise
+                    # the retry from the same predictor drifts again (node-mode LCO, t = 17.8 s)
+                    if AI.lin_L0.shape[0] == 0 or not fresh:
+                        tangent_state[0] = 0.0
+                    return (NEED_LINEARIZATION if AI.lin_L0.shape[0] == 0 else DRIFTED), done + it, 0.0
+            k4.linear(L, Sy, W, Ae, AI, SA, x, r)
+            nr = 0.0
+            nf = 0.0
             for i in range(n):
-                out_x[i] = x[i]
-            out_q[:] = q1
-            out_qd[:] = qd1
-            out_a[:] = a1
-            out_u[:] = u1
-            out_au[:] = au1
-            out_zeta[:] = zeta1
-            out_P[:] = P1
-            if formed_at == 1:
-                tangent_state[3] = it  # what a matrix fresh at the predictor achieves
-            # not below refresh_it - 1: the step right after a refresh can be luckier than any fresh
-            # matrix keeps up (the cantilever at 160 elements: 2 there, 3.9 on average)
-            base = max(tangent_state[3], refresh_it - 1.0)
-            excess = 0.0 if fresh else tangent_state[4] + max(0.0, it - base)
-            tangent_state[4] = excess
-            tangent_state[0] = 1.0 if excess < tangent_state[5] else 0.0
-            tangent_state[1] = age
-            tangent_state[2] = h
-            return CONVERGED, it, res
-        if not fresh and age > 0 and (it == thr or res > DIVERGING * res_first
-                                      or tangent_state[4] + it - max(tangent_state[3], refresh_it - 1.0)
-                                      >= tangent_state[5]):
-            stale = True  # a stale matrix is slowing the iteration: refresh it at the next iterate
-        if it == 1:
-            res_first = res
-        for i in range(n):
-            x[i] += dx[i]
+                nr += r[i] * r[i]
+                r[i] += W.f[i]
+                nf += W.f[i] * W.f[i]
+            if not (np.isfinite(nr) and np.isfinite(nf)):
+                tangent_state[0] = 0.0  # before a matrix is formed from it: LAPACK refuses NaN
+                return NOT_FINITE, done + it, np.inf
+            if it == 1:
+                scale_f = max(np.sqrt(nr), np.sqrt(nf), fscale, 1e-300)
+            if stale:
+                k4.iteration_matrix(L, Sy, W, Ae, AI, SA, gp, bp, t1, C_BG, P1, S)
+                factor(S, nq + Sy.n_body, Ae.N, Sinv)  # the inflow states (if any) follow q and beta
+                stale = False
+                fresh = True
+                formed_at = it
+                age = 0.0
+            solve(Sinv, nq + Sy.n_body, Ae.N, r, dx)
+            rn = 0.0
+            dn = 0.0
+            xn = 0.0
+            for i in range(n):
+                s = -dx[i]
+                dx[i] = s
+                rn += r[i] * r[i]
+                dn += s * s
+                xn += (x[i] + s) * (x[i] + s)
+            res = np.sqrt(rn) / scale_f
+            dxn = np.sqrt(dn) / max(np.sqrt(xn), 1e-12)
+            if not (np.isfinite(res) and np.isfinite(dxn)):
+                tangent_state[0] = 0.0
+                return NOT_FINITE, done + it, res
+            if dxn < tol or res < tol:
+                if AI.lin_active:
+                    motion(L, Sy, W, Ae, SA, x, out_motion)
+                for i in range(n):
+                    out_x[i] = x[i]
+                out_q[:] = q1
+                out_qd[:] = qd1
+                out_a[:] = a1
+                out_u[:] = u1
+                out_au[:] = au1
+                out_zeta[:] = zeta1
+                out_P[:] = P1
+                if formed_at == 1:
+                    tangent_state[3] = it  # what a matrix fresh at the predictor achieves
+                # not below refresh_it - 1: the step right after a refresh can be luckier than any fresh
+                # matrix keeps up (the cantilever at 160 elements: 2 there, 3.9 on average)
+                base = max(tangent_state[3], refresh_it - 1.0)
+                excess = 0.0 if fresh else tangent_state[4] + max(0.0, done + it - base)
+                tangent_state[4] = excess
+                tangent_state[0] = 1.0 if excess < tangent_state[5] else 0.0
+                tangent_state[1] = age
+                tangent_state[2] = h
+                return CONVERGED, done + it, res
+            if not fresh and age > 0 and (it == thr or res > DIVERGING * res_first
+                                          or tangent_state[4] + done + it - max(tangent_state[3], refresh_it - 1.0)
+                                          >= tangent_state[5]):
+                stale = True  # a stale matrix is slowing the iteration: refresh it at the next iterate
+            if it == 1:
+                res_first = res
+            for i in range(n):
+                x[i] += dx[i]
+        if attempt == 0 and formed_at != 1 and n > SMALL_SYSTEM:
+            # a matrix formed mid-step at an iterate the stale one had led astray can stall short of
+            # the tolerance (free beam at dt = 5 ms: 1.9e-6 after 30); start again from the
+            # predictor with one formed there
+            for i in range(n):
+                x[i] = x0[i]
+            done = max_it
+            stale = True
+            fresh = False
+            formed_at = 0
+            age = 0.0
+            continue
+        break
     tangent_state[0] = 0.0
-    return NOT_CONVERGED, max_it, res
+    return NOT_CONVERGED, done + max_it, res
