@@ -7,7 +7,8 @@ node's `main()` has left its loop: the handler raises `StopRequested` (a BaseExc
 `except Exception` of a callback swallows it) in the main thread, `main()` catches it, destroys
 the node and shuts the context down itself.  Python code that C calls back (a message's
 constructor while rclpy converts a message taken, llvmlite's callbacks while numba compiles)
-cannot pass an exception on: C prints it and carries on.  A signal that lands there is kept and
+cannot pass an exception on: C prints it and carries on; nor can rclpy's Future and Task code, whose
+half-built objects print a traceback when collected.  A signal that lands there is kept and
 raised at the next instruction outside such code (retried by SIGALRM every 20 ms).  Further
 signals are ignored while the node finalizes (the launcher escalates to SIGKILL after its grace).
 
@@ -53,6 +54,13 @@ def _called_from_c(frame) -> bool:
     return False
 
 
+def _in_rclpy_future(frame) -> bool:
+    """The interrupted instruction itself is rclpy's Future or Task code: a raise inside their __init__
+    leaves a half-built object whose __del__ prints a traceback (AttributeError: 'Task' object has no
+    attribute '_exception').  Only the innermost frame: a callback that a Task runs is fair game."""
+    return frame is not None and frame.f_code.co_filename.replace("\\", "/").endswith("/rclpy/task.py")
+
+
 def _handle(signum, frame):
     if signum in SIGNALS:
         if _requested:
@@ -62,7 +70,7 @@ def _handle(signum, frame):
             signal.signal(s, signal.SIG_IGN)
     if not _requested:
         return
-    if _called_from_c(frame):
+    if _called_from_c(frame) or _in_rclpy_future(frame):
         signal.setitimer(signal.ITIMER_REAL, RETRY_S)
         return
     raise StopRequested(_requested.pop())
