@@ -19,8 +19,8 @@ b' = h^2 b (1-af)/(1-am)), factored at a predictor and reused over following ste
 until it is `tangent_max_age` steps old or (this loop) a step needs more than
 `tangent_refresh_iterations` sub-iterations, or (the compiled step, step.s5_newton) the
 sub-iterations its steps needed beyond a fresh matrix's add up to the price of a refresh
-(it changes the convergence rate, not the converged solution); a system of at most SMALL_SYSTEM unknowns (a modal solution)
-forms it at every step's predictor, which costs less than one residual evaluation:
+(it changes the convergence rate, not the converged solution); a system of at most
+SMALL_SYSTEM unknowns (a modal solution) forms it at every step's predictor, which costs less than one residual evaluation:
 the derivatives of M, of the gyroscopic terms and of the loads are left out, so
 the iteration converges linearly, fast for the step sizes that resolve the motion.
 It stops when either the acceleration correction or the residual falls below
@@ -188,8 +188,9 @@ _STATE_FIELDS = ("eps", "eps_dot", "G", "XiO", "V", "Vd", "Gdd", "XiF", "hd", "a
 
 
 class _CompiledTangent:
-    """S^-1 of the compiled step and its [valid, age, h, sub-iterations with it fresh]: a cache that only
-    sets the convergence rate."""
+    """S^-1 of the compiled step (s5_newton.factor's packing) and its [valid, age, h, sub-iterations with
+    it fresh, excess sub-iterations since, price of a refresh]: a cache that only sets the convergence
+    rate."""
     __slots__ = ("Sinv", "state")
 
     def __init__(self, n: int, refresh_cost: float):

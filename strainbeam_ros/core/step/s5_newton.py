@@ -134,6 +134,10 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
     # have saved it.  A step whose stale matrix needs two more sub-iterations than a fresh one (or
     # than refresh_it) is refreshed at once: a matrix that far off may not converge at all
     thr = max(refresh_it, int(tangent_state[3]) + 1) + 2
+    # not below refresh_it - 1: the step right after a refresh can be luckier than any fresh matrix
+    # keeps up (the cantilever at 160 elements: 2 there, 3.9 on average).  Read before a step that forms
+    # the matrix updates tangent_state[3]: such a step charges no excess
+    base = max(tangent_state[3], refresh_it - 1.0)
     reuse = (tangent_state[0] > 0 and tangent_state[1] < tangent_max_age and tangent_state[2] == h
              and n > SMALL_SYSTEM)
     stale = not reuse
@@ -229,9 +233,6 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
                 out_P[:] = P1
                 if formed_at == 1:
                     tangent_state[3] = it  # what a matrix fresh at the predictor achieves
-                # not below refresh_it - 1: the step right after a refresh can be luckier than any fresh
-                # matrix keeps up (the cantilever at 160 elements: 2 there, 3.9 on average)
-                base = max(tangent_state[3], refresh_it - 1.0)
                 excess = 0.0 if fresh else tangent_state[4] + max(0.0, done + it - base)
                 tangent_state[4] = excess
                 tangent_state[0] = 1.0 if excess < tangent_state[5] else 0.0
@@ -239,8 +240,7 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
                 tangent_state[2] = h
                 return CONVERGED, done + it, res
             if not fresh and age > 0 and (it == thr or res > DIVERGING * res_first
-                                          or tangent_state[4] + done + it - max(tangent_state[3], refresh_it - 1.0)
-                                          >= tangent_state[5]):
+                                          or tangent_state[4] + done + it - base >= tangent_state[5]):
                 stale = True  # a stale matrix is slowing the iteration: refresh it at the next iterate
             if it == 1:
                 res_first = res
@@ -253,10 +253,7 @@ def step(L, Sy, X, W, Ae, AI, SA, t1, h, coeffs, max_it, tol, refresh_it, tangen
             for i in range(n):
                 x[i] = x0[i]
             done = max_it
-            stale = True
-            fresh = False
-            formed_at = 0
-            age = 0.0
+            stale = True  # formed at the first iterate: fresh, formed_at and age follow from that
             continue
         break
     tangent_state[0] = 0.0
