@@ -166,7 +166,10 @@ if [[ -n "$UV_PIN" ]] &&
     log "installing requirements.lock with $UV_PIN"
     UV_Q=(-q)
     [[ "${BOOTSTRAP_VERBOSE:-0}" == 1 ]] && UV_Q=()
-    if "$VENV/bin/uv" pip install "${UV_Q[@]}" --python "$VENV/bin/python" \
+    # --compile-bytecode: uv leaves no .pyc behind (pip writes them), so every process would compile its
+    # imports from source: 3.5 s instead of 1.2 s to import a node, in every node and test process, and
+    # in all of them when PYTHONDONTWRITEBYTECODE is set.
+    if "$VENV/bin/uv" pip install "${UV_Q[@]}" --compile-bytecode --python "$VENV/bin/python" \
         -r "$ROOT/requirements.lock" >&2; then
         installed_with_uv=1
     else
@@ -193,6 +196,11 @@ if [[ -n "${BOOTSTRAP_PACKAGES_READY:-}" ]]; then
 fi
 
 build_interfaces
+
+# the bytecode of what uv did not install (the interface package, this package's own sources): a module
+# whose .pyc is out of date is still compiled from source, in memory, where the cache cannot be written
+"$VENV/bin/python" -m compileall -q -j 0 "$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_path("purelib"))')" \
+    "$ROOT/strainbeam_ros" >/dev/null || log "WARNING: compileall failed; modules compile at import"
 
 [[ -e "$VENV/bin/strainbeam" ]] \
     || die "$VENV/bin/strainbeam missing after install (check setup.cfg [develop]/[install] script dirs)"
