@@ -48,6 +48,11 @@ def _spawn(env, module, *params):
     return subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+def _stamp_ns(cdr: bytes) -> int:
+    """header.stamp of a serialized message (XCDR1 little endian: 4-byte encapsulation, then sec, nanosec)."""
+    return int.from_bytes(cdr[4:8], "little", signed=True) * 1_000_000_000 + int.from_bytes(cdr[8:12], "little")
+
+
 def _graph(domain, duration, case="hale_wing_aero", controller=False, record_dir=None, extra=(), aero_extra=()):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -70,8 +75,10 @@ def _graph(domain, duration, case="hale_wing_aero", controller=False, record_dir
             return m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
 
         node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, qos)
-        node.create_subscription(PoseArray, "beam/poses", lambda m: pose_at.setdefault(ns(m), time.perf_counter()),
-                                 qos)
+        # raw: the probe shares the 2 cores with the graph it measures, and a PoseArray of 41 poses made into
+        # Python objects at every step took ~0.5 of a core from it; the stamp is read from the CDR header
+        node.create_subscription(PoseArray, "beam/poses",
+                                 lambda b: pose_at.setdefault(_stamp_ns(b), time.perf_counter()), qos, raw=True)
         if controller:
             node.create_subscription(StrainGauge, "strain_gauges/root_torsion",
                                      lambda m: gauge_at.setdefault(ns(m), time.perf_counter()), qos)
