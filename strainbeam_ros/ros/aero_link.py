@@ -16,6 +16,7 @@ import time
 import rclpy
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 
 from ..core.aero.partitioned import COMMIT, INITIAL, STATIC, CouplingError, Pending
 from . import messages
@@ -26,7 +27,12 @@ class AeroLink:
     def __init__(self, context, namespace: str, frame_id: str, timeout: float, startup_timeout: float):
         from strainbeam_msgs.msg import StripLoads, StripMotion
 
-        self.node = rclpy.create_node("strainbeam_solver_aero_link", namespace=namespace or "/", context=context)
+        # the link's executor waits for every reply, and each entity of its node is one more handle in every
+        # wait (a Python-built wait set): without the parameter and type-description services it holds the
+        # one subscription.  The link has no parameters of its own (the solver node's are on the solver node).
+        self.node = rclpy.create_node("strainbeam_solver_aero_link", namespace=namespace or "/", context=context,
+                                      start_parameter_services=False,
+                                      parameter_overrides=[Parameter("start_type_description_service", value=False)])
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         # no QoS event handlers: this node's executor waits for every reply, and each handler is one more
