@@ -11,7 +11,8 @@
 # The slow path installs requirements.lock and the package, then builds the
 # ROS 2 interface package msg_defs/ (strainbeam_msgs) into the venv prefix with
 # plain CMake (needs cmake >= 3.16, a C/C++ compiler and the Python 3.11
-# headers) and checks that `import strainbeam_msgs.msg` works.
+# headers) and checks that `import strainbeam_msgs.msg` works. Everything it
+# installs, and this package's sources, get their bytecode (.pyc) written once.
 #
 # All progress goes to stderr: stdout stays clean for commands that print JSON.
 #
