@@ -158,7 +158,13 @@ def main():
     a = ap.parse_args()
     only = set(a.only.split(","))
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    domain = 150 + os.getpid() % 50
+    seed = os.getpid() % 50
+
+    def domain(k):
+        # Fast DDS's default port mapping ends at domain 232 (above it a participant cannot open its ports:
+        # "Calculated port number is too high"); each section takes offsets of its own (k < 130)
+        return 100 + (seed + k) % 130
+
     coupling = [f"aero_coupling:={a.coupling}"]
     print(f"graph benchmark, hale_wing_aero 25 m/s LCO, median of {a.repeat}, aero_coupling {a.coupling}, "
           f"load average {os.getloadavg()[0]:.2f}")
@@ -170,7 +176,7 @@ def main():
     if "fast" in only:
         rows = []
         for i in range(a.repeat):
-            g = _graph(domain + i, a.duration, extra=coupling)["kv"]
+            g = _graph(domain(i), a.duration, extra=coupling)["kv"]
             steps = int(g["step"])
             rows.append({
                 "rtf_graph": float(g["real_time_factor"]),
@@ -200,19 +206,19 @@ def main():
         rec = []
         for i in range(a.repeat):
             with tempfile.TemporaryDirectory() as tmp:
-                g = _graph(domain + 20 + i, a.duration, record_dir=os.path.join(tmp, "bag"), extra=coupling)["kv"]
+                g = _graph(domain(20 + i), a.duration, record_dir=os.path.join(tmp, "bag"), extra=coupling)["kv"]
                 rec.append(float(g["real_time_factor"]))
         rtf_rec = statistics.median(rec)
         slower = f" ({100 * (1 - rtf_rec / rtf_graph):.1f} % slower than without)" if rtf_graph else ""
         print(f"  real-time factor with the recorder (every topic, own process):   {rtf_rec:.3f}{slower}")
     if "latency" in only:
-        lat = [_graph(domain + 10 + i, min(a.duration, 5.0), "hale_wing_flap", controller=True, extra=coupling)
+        lat = [_graph(domain(10 + i), min(a.duration, 5.0), "hale_wing_flap", controller=True, extra=coupling)
                for i in range(a.repeat)]
         print(f"  command latency (lock-step, example controller): gauge -> command "
               f"{statistics.median(x['turnaround_ms'] for x in lat):.2f} ms wall; command -> pose of the step it "
               f"drives {statistics.median(x['effect_ms'] for x in lat):.2f} ms wall; 1 step (10 ms) of sim time")
     if "aircraft" in only:
-        rtf, rows = _aircraft(domain + 40, a.duration, a.repeat)
+        rtf, rows = _aircraft([domain(40 + i) for i in range(a.repeat)], a.duration)
         print(f"  hale_aircraft (40 wing elements + boom and tails, trimmed at 25 m/s, embedded aero), pace fast, "
               f"{a.duration:g} s, every topic every step: real-time factor {rtf:.3f} (median of {len(rows)}; "
               f"{statistics.median(float(g['solver_iterations']) for g in rows):.0f} sub-iterations in the last step)")
@@ -223,7 +229,7 @@ def main():
                                     preexec_fn=lambda: os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0)))
                    for _ in range(a.burners)]
         try:
-            g = _graph(domain + 30, a.realtime_duration,
+            g = _graph(domain(30), a.realtime_duration,
                        extra=coupling + ["pace:=realtime", f"rate:={float(a.realtime_rate)}", f"aero_mode:={a.aero_mode}"] + fifo,
                        aero_extra=fifo)["kv"]
         finally:
@@ -239,13 +245,12 @@ def main():
               f"p50 {g.get('step_wall_p50_ms')} ms, p99 {g.get('step_wall_p99_ms')} ms, max {g.get('step_wall_max_ms')} ms")
 
 
-def _aircraft(domain, duration, repeat):
+def _aircraft(domains, duration):
     """hale_aircraft with 40 wing elements (20 a half) and its boom and tails, trimmed at 25 m/s, free flight
     (embedded aerodynamics: the aero node serves clamped structures), every topic every step, pace fast."""
     ov = ("overrides:=['structure.members.0.elements=20','structure.members.1.elements=20',"
           "'transient.initial=trim']")
-    rows = [_graph(domain + i, duration, case="hale_aircraft", extra=["aero_mode:=embedded", ov])["kv"]
-            for i in range(repeat)]
+    rows = [_graph(d, duration, case="hale_aircraft", extra=["aero_mode:=embedded", ov])["kv"] for d in domains]
     return statistics.median(float(g["real_time_factor"]) for g in rows), rows
 
 
