@@ -76,6 +76,7 @@ _AT_G = np.zeros(3)
 # the developed LCO against linear and quadratic: first-order load change r at the accepted motion
 # p50 4.6e-3 / 6.0e-4 / 1.9e-4, linearization error p50 1.8e-6 / 2.2e-8 / 2.6e-9)
 EXTRAPOLATION = (4.0, -6.0, 4.0, -1.0)
+RELAX_AFTER, RELAX_ERROR = 100, 0.01  # LinearizedLoads: when a tightened drift guard doubles back
 
 
 def pack_motion(m) -> np.ndarray:
@@ -321,6 +322,13 @@ class LinearizedLoads:
         # goes as its square, so the guard adapts to a more nonlinear regime (gusts, large commands)
         self.error_tolerance = error_tolerance
         self.tightened = 0
+        # ... and RELAX_AFTER reports in a row below RELAX_ERROR x error_tolerance double it back, up to where
+        # it started: a doubling quadruples an error that small, which leaves it 25x below the tolerance.
+        # Without it a passing gust left the guard tight for the rest of the run, every step asking for
+        # several linearizations, until one needed more than the step allows
+        self.initial_drift_tolerance = drift_tolerance
+        self.relaxed = 0
+        self._calm = 0
         self._lin: StripLoads | None = None
         self._inputs = None  # (deflections, wind) the linearization was made for
         self._pending = None  # answer to the last COMMIT (StripLoads, Pending or None)
@@ -385,6 +393,15 @@ class LinearizedLoads:
             if e > self.error_tolerance and self.drift_tolerance > 1e-6:
                 self.drift_tolerance *= 0.5
                 self.tightened += 1
+                self._calm = 0
+            elif e < RELAX_ERROR * self.error_tolerance and self.drift_tolerance < self.initial_drift_tolerance:
+                self._calm += 1
+                if self._calm >= RELAX_AFTER:
+                    self.drift_tolerance = min(2.0 * self.drift_tolerance, self.initial_drift_tolerance)
+                    self.relaxed += 1
+                    self._calm = 0
+            else:
+                self._calm = 0
 
     def _usable(self, req) -> StripLoads | None:
         if self._pending is not None:

@@ -170,6 +170,38 @@ def test_a_large_reported_linearization_error_tightens_the_guard():
     assert asked.count(pt.LINEARIZE) == 3
 
 
+def test_a_tightened_guard_relaxes_back_after_a_calm_spell():
+    """After the guard halved, RELAX_AFTER reports in a row below RELAX_ERROR x error_tolerance double the
+    drift tolerance back, never past where it started; a report in between that is not small restarts
+    the count, and a large one halves it again."""
+    reported = []
+
+    def provider(req):
+        if req.kind == pt.COMMIT:
+            return None
+        n = 1
+        return pt.StripLoads(np.ones((n, 3)), np.ones((n, 3)), np.zeros((n, 6, 24)), np.zeros((n, 24)), req.step,
+                             req.t, reported.pop(0) if reported else float("nan"))
+
+    c = pt.LinearizedLoads(provider, predict=False, drift_tolerance=4e-3, error_tolerance=1e-5)
+    ask = lambda k: c.linearize(pt.LoadRequest(pt.STEP, k, 0.01 * k, 0.01, None, np.eye(3)))  # noqa: E731
+    reported += [1e-4, 1e-4]  # two large errors: 4e-3 -> 1e-3
+    ask(1), ask(2)
+    assert c.tightened == 2 and c.drift_tolerance == pytest.approx(1e-3)
+    small = 0.5 * pt.RELAX_ERROR * 1e-5
+    reported += [small] * (pt.RELAX_AFTER - 1) + [0.5e-5]  # not small enough at the end: no relaxing
+    for k in range(pt.RELAX_AFTER):
+        ask(3 + k)
+    assert c.relaxed == 0 and c.drift_tolerance == pytest.approx(1e-3)
+    reported += [small] * (3 * pt.RELAX_AFTER)
+    for k in range(3 * pt.RELAX_AFTER):
+        ask(1000 + k)
+    assert c.relaxed == 2 and c.drift_tolerance == pytest.approx(4e-3)  # 1e-3 -> 2e-3 -> 4e-3, and no further
+    reported.append(2e-5)
+    ask(5000)
+    assert c.tightened == 3 and c.drift_tolerance == pytest.approx(2e-3)
+
+
 def test_the_iteration_matrix_carries_the_derivative_of_the_linearized_loads():
     """In the linearized schemes the aero part of the iteration matrix is J (the loads' derivatives
     with respect to the strip motion) chained with the motion's dependence on the accelerations: it
