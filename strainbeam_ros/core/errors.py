@@ -25,3 +25,19 @@ class ConvergenceError(RuntimeError):
         self.t = t
         self.residual = residual
         self.iterations = iterations
+
+
+class CouplingDriftError(ConvergenceError):
+    """A partitioned step whose sub-iterates left the aero coupling's drift guard after every linearization
+    it was allowed (core.aero.partitioned.LinearizedLoads): no residual to report, the guard is the cause."""
+
+    def __init__(self, step: int, t: float, linearizations: int, drift_tolerance: float):
+        RuntimeError.__init__(
+            self, f"step {step} (t = {t:.6g} s): the sub-iterates left the aero coupling's drift guard "
+                  f"(first-order load change {drift_tolerance:.3g} of the loads) after each of {linearizations} "
+                  f"linearizations")
+        self.step = step
+        self.t = t
+        self.residual = float("nan")
+        self.iterations = 0
+        self.drift_tolerance = drift_tolerance

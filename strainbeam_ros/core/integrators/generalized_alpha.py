@@ -34,9 +34,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg as sla
 
-from ..errors import ConvergenceError  # noqa: F401  (raised here, caught as ga.ConvergenceError)
+# raised here, caught as ga.ConvergenceError (CouplingDriftError is one)
+from ..errors import ConvergenceError, CouplingDriftError  # noqa: F401
 from ..rigid_body import advance_pose
 from ..system import BeamSystem, Pose
+
+LINEARIZATIONS_PER_STEP = 8  # a partitioned step's linearizations (each after its iterates left the guard)
 
 
 @dataclass(frozen=True)
@@ -324,7 +327,7 @@ def _step_partitioned(system, s: State, dt: float, params: AlphaParams, inputs):
     def request(m):
         return pt.LoadRequest(pt.STEP, step_no, t1, dt, pt.unpack_motion(m), C_BG, defl, wind)
 
-    for _ in range(8):
+    for _ in range(LINEARIZATIONS_PER_STEP):
         if lin is None:
             AI = AI0._replace(lin_active=True)
         else:
@@ -337,6 +340,8 @@ def _step_partitioned(system, s: State, dt: float, params: AlphaParams, inputs):
             continue
         break
     if new is None:
+        if status in (s5_newton.NEED_LINEARIZATION, s5_newton.DRIFTED):
+            raise CouplingDriftError(s.index + 1, t1, LINEARIZATIONS_PER_STEP, coupling.drift_tolerance)
         raise ConvergenceError(s.index + 1, t1, res, it)
     coupling.accepted(request(motion))
     Wc = W._replace(**{k: getattr(W, k).copy() for k in _STATE_FIELDS})

@@ -235,3 +235,23 @@ def test_the_iteration_matrix_carries_the_derivative_of_the_linearized_loads():
     S = pt._linearized_tangent(part, ev0, pt.coupling_of(part)._lin.jacobian, gp, bp)
     assert S is not None
     assert np.linalg.norm(S - D) < 5e-3 * np.linalg.norm(D)
+
+
+def test_a_step_whose_iterates_keep_leaving_the_guard_says_so():
+    """A guard no iterate can stay within (drift tolerance 1e-15) re-linearizes LINEARIZATIONS_PER_STEP
+    times and stops the run with the guard named, not with a residual it never had."""
+    case = load_case(resolve_case_path("hale_wing_aero"), ["transient.perturbation=1.0"])  # the wing moves
+    emb, _, _ = solvers.build_system(case)
+    server = pt.InflowServer(emb.aero, ga.AlphaParams.of(case.transient))
+    asked = []
+
+    def provider(req):
+        asked.append(req.kind)
+        return server(req)
+
+    part = pt.partition(emb, provider, "predicted")
+    pt.coupling_of(part).drift_tolerance = 1e-15
+    res = solvers.simulate(case, part, duration=0.05, record_nodes=False)
+    assert res.error is not None and "left the aero coupling's drift guard" in res.error
+    assert "after each of 8 linearizations" in res.error and res.steps == 0
+    assert asked.count(pt.LINEARIZE) == ga.LINEARIZATIONS_PER_STEP
