@@ -280,8 +280,8 @@ class InflowServer:
 
     def _linearize(self, req) -> StripLoads:
         """Loads at req.motion (a trial of req.step from the committed state) and their derivatives with
-        respect to the motion, the inflow's exact response included: each strip advanced over the step at
-        its motion and at 24 perturbed copies of it (forward differences), in one compiled call."""
+        respect to the motion, the inflow's exact response included, in one compiled call
+        (step.s3_aero.inflow_linearization: through each strip's six relative-motion scalars)."""
         from ..step import s3_aero as k3
 
         m = self.model

@@ -358,29 +358,38 @@ def _solve_small(S, r, x):
 
 
 @njit(cache=True)
-def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, fw, xb, L, lam, lamd, a, Sw, rw, rl, info,
-                        F, M, a1, a2, mw):
-    """Strip j advanced over one step at packed motion m (24,) from its committed inflow (lam_b, lamd_b, a_b):
-    Eq. 14 solved for lambda_dot with the generalized-alpha recursion for first-order unknowns
-    (lambda = lambda_pred + g' lambda_dot), then Eq. 13-16 at the new lambda.  Update L (6,) (force,
-    moment per length in B) and lam, lamd, a (N,) given the motion.  mw (8, 3): work rows for the unpacked
-    motion."""
+def _unpack_motion(m, mw):
+    """mw (8, 3) = the packed strip motion m (24,): R (rows 0-2), p, v, acc, om, omd."""
+    for r in range(3):
+        for c in range(3):
+            mw[r, c] = m[_MR + 3 * r + c]
+    for i in range(3):
+        mw[3, i] = m[_MP + i]
+        mw[4, i] = m[_MV + i]
+        mw[5, i] = m[_MA + i]
+        mw[6, i] = m[_MW + i]
+        mw[7, i] = m[_MWD + i]
+
+
+@njit(cache=True)
+def _section_of(Ae, AI, j, mw, t, fr, up, fw, xb, kin):
+    """kin (6,) = _section of strip j at the unpacked motion mw (_unpack_motion)."""
+    k = _section(Ae, AI, j, mw[0:3], mw[3], mw[4], mw[6], mw[5], mw[7], t, fr, up, fw, xb)
+    for i in range(6):
+        kin[i] = k[i]
+
+
+@njit(cache=True)
+def _advance_strip(Ae, AI, j, R, kin, lam_b, lamd_b, a_b, coeffs, L, lam, lamd, a, Sw, rw, rl, info, F, M, a1, a2):
+    """Strip j advanced over one step at relative motion kin (6,) (_section) in frame R from its committed
+    inflow (lam_b, lamd_b, a_b): Eq. 14 solved for lambda_dot with the generalized-alpha recursion for
+    first-order unknowns (lambda = lambda_pred + g' lambda_dot), then Eq. 13-16 at the new lambda.  Update L
+    (6,) (force, moment per length in B) and lam, lamd, a (N,).  The motion enters only through kin and R."""
     N = Ae.N
     h, g, af, am = coeffs[0], coeffs[1], coeffs[2], coeffs[3]
     gp = h * g * (1.0 - af) / (1.0 - am)
-    R, p, v, acc, om, omd = mw[0:3], mw[3], mw[4], mw[5], mw[6], mw[7]
-    for r in range(3):
-        for c in range(3):
-            R[r, c] = m[_MR + 3 * r + c]
-    for i in range(3):
-        p[i] = m[_MP + i]
-        v[i] = m[_MV + i]
-        acc[i] = m[_MA + i]
-        om[i] = m[_MW + i]
-        omd[i] = m[_MWD + i]
     for n in range(N):
         lam[n] = lam_b[n] + h * (1.0 - g) * a_b[n] + h * g * (af * lamd_b[n] - am * a_b[n]) / (1.0 - am)
-    kin = _section(Ae, AI, j, R, p, v, om, acc, omd, t, fr, up, fw, xb)  # the motion is the same for both lambdas
     _inflow_rows(Ae, j, kin, lam, rl)
     yb = gp * kin[0] / Ae.b[j]
     for n in range(N):
@@ -396,6 +405,16 @@ def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, fw,
     for i in range(3):
         L[i] = F[i]
         L[3 + i] = M[i]
+
+
+@njit(cache=True)
+def _inflow_trial_strip(Ae, AI, j, m, lam_b, lamd_b, a_b, coeffs, t, fr, up, fw, xb, L, lam, lamd, a, Sw, rw, rl, info,
+                        F, M, a1, a2, mw, kin):
+    """Strip j advanced over one step at packed motion m (24,) (_advance_strip).  mw (8, 3), kin (6,): work
+    rows for the unpacked motion and its relative motion (left holding them)."""
+    _unpack_motion(m, mw)
+    _section_of(Ae, AI, j, mw, t, fr, up, fw, xb, kin)
+    _advance_strip(Ae, AI, j, mw[0:3], kin, lam_b, lamd_b, a_b, coeffs, L, lam, lamd, a, Sw, rw, rl, info, F, M, a1, a2)
 
 
 @njit(cache=True)
@@ -415,9 +434,10 @@ def inflow_step(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, P_B, S, lam, la
     a2 = np.empty(3)
     L = np.empty(6)
     mw = np.empty((8, 3))
+    kin = np.empty(6)
     for j in range(Ae.n_strips):
         _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, fw, xb, L, lam[j], lamd[j],
-                            a[j], Sw, rw, rl, info, F, M, a1, a2, mw)
+                            a[j], Sw, rw, rl, info, F, M, a1, a2, mw, kin)
         for r in range(3):
             for c in range(3):
                 S.R[j, r, c] = m0[j, _MR + 3 * r + c]
@@ -435,8 +455,15 @@ def inflow_step(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, P_B, S, lam, la
 def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, P_B, fd_step, L0, J, lam, lamd, a):
     """The aero side of the partitioned coupling: update L0 (ns, 6), the loads of a trial step at strip motion
     m0 (ns, 24) from the committed inflow (lam_b, lamd_b, a_b) (ns, N), J (ns, 6, 24) their derivatives with
-    respect to the motion with the inflow's exact response included (forward differences, step
-    fd_step max(|m|, 1) per component), and lam, lamd, a (ns, N) of that trial.  coeffs = (h, g, af, am)."""
+    respect to the motion with the inflow's exact response included, and lam, lamd, a (ns, N) of that trial.
+    coeffs = (h, g, af, am).
+
+    A strip's step depends on its motion m only through the six scalars kappa = (y_dot, z_dot, alpha_dot,
+    z_ddot, alpha_ddot, w_dot) of its motion relative to the air (_section), and directly on its frame R
+    (the directions the loads act along, _section_loads).  So J = dL/dkappa dkappa/dm + dL/dR|kappa:
+    forward differences (step fd_step max(|x|, 1) per component) of the whole step with its inflow solve
+    over the 6 kappa, of _section alone over the 24 motion components, and of _section_loads alone over the
+    9 entries of R, instead of the whole step over all 24 (6 inflow solves per strip instead of 22)."""
     fr, up, fw, xb = _air(Ae, AI, C_BG, P_B, t)
     N = Ae.N
     Sw = np.empty((N, N))
@@ -453,24 +480,57 @@ def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, P_B, f
     ap = np.empty(N)
     mp = np.empty(24)
     mw = np.empty((8, 3))
-    # the loads depend on the position only through a gust or turbulence: those columns are zero otherwise
+    mwp = np.empty((8, 3))
+    k0 = np.empty(6)
+    kp = np.empty(6)
+    Rp = np.empty((3, 3))
+    dLk = np.empty((6, 6))  # dL / dkappa
+    dK = np.empty((6, 24))  # dkappa / dm
+    # kappa depends on the position only through a gust or turbulence: those columns are zero otherwise
     moves = Ae.gust[0] != 0.0 or AI.turb.shape[0] > 0
     for j in range(Ae.n_strips):
-        _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, fw, xb, L0[j], lam[j], lamd[j],
-                            a[j], Sw, rw, rl, info, F, M, a1, a2, mw)
+        _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, fw, xb, L0[j], lam[j],
+                            lamd[j], a[j], Sw, rw, rl, info, F, M, a1, a2, mw, k0)
+        R = mw[0:3]
+        for q in range(6):
+            for i in range(6):
+                kp[i] = k0[i]
+            hq = fd_step * max(abs(k0[q]), 1.0)
+            kp[q] += hq
+            _advance_strip(Ae, AI, j, R, kp, lam_b[j], lamd_b[j], a_b[j], coeffs, Lp, lp, ldp, ap, Sw, rw, rl, info,
+                           F, M, a1, a2)
+            for r in range(6):
+                dLk[r, q] = (Lp[r] - L0[j, r]) / hq
         for c in range(24):
             if c >= _MP and c < _MP + 3 and not moves:
-                for r in range(6):
-                    J[j, r, c] = 0.0
+                for q in range(6):
+                    dK[q, c] = 0.0
                 continue
             for k in range(24):
                 mp[k] = m0[j, k]
             hc = fd_step * max(abs(m0[j, c]), 1.0)
             mp[c] += hc
-            _inflow_trial_strip(Ae, AI, j, mp, lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, fw, xb, Lp, lp, ldp, ap,
-                                Sw, rw, rl, info, F, M, a1, a2, mw)
-            for r in range(6):
-                J[j, r, c] = (Lp[r] - L0[j, r]) / hc
+            _unpack_motion(mp, mwp)
+            _section_of(Ae, AI, j, mwp, t, fr, up, fw, xb, kp)
+            for q in range(6):
+                dK[q, c] = (kp[q] - k0[q]) / hc
+        for r in range(6):
+            for c in range(24):
+                s = 0.0
+                for q in range(6):
+                    s += dLk[r, q] * dK[q, c]
+                J[j, r, c] = s
+        # the frame's own part: lambda and kappa held, the loads' directions move
+        for c in range(9):
+            for k in range(3):
+                for i in range(3):
+                    Rp[k, i] = R[k, i]
+            hc = fd_step * max(abs(m0[j, _MR + c]), 1.0)
+            Rp[c // 3, c % 3] += hc
+            _section_loads(Ae, AI, j, Rp, k0, lam[j], F, M, info, a1, a2)
+            for i in range(3):
+                J[j, i, _MR + c] += (F[i] - L0[j, i]) / hc
+                J[j, 3 + i, _MR + c] += (M[i] - L0[j, 3 + i]) / hc
 
 
 @njit(cache=True)

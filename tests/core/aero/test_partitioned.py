@@ -135,6 +135,42 @@ def test_the_jacobian_is_the_derivative_of_the_loads(pair):
     assert np.allclose(np.concatenate([ans.force, ans.moment], axis=1), loads(p0), rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("overrides", [["aero.gust.amplitude=3", "aero.gust.length=10", "aero.gust.start=0.05"],
+                                       ["aero.turbulence.sigma=1.0"]], ids=["gust", "turbulence"])
+def test_the_jacobian_holds_in_a_gust_and_in_turbulence(overrides):
+    """Through a gust (or a frozen turbulence field) the loads depend on the strips' positions too: the
+    LINEARIZE answer's jacobian, built through the strips' relative motion, against central differences of
+    the exact trial, five steps into the gust, column group by column group."""
+    case = load_case(resolve_case_path("hale_wing_aero"), overrides)
+    emb, _, _ = solvers.build_system(case)
+    params = ga.AlphaParams.of(case.transient)
+    server = pt.InflowServer(emb.aero, params)
+    part = pt.partition(emb, server, "exact")
+    state = solvers.initial(part, case)
+    for k in range(1, 6):
+        state, _ = ga.step(part, state, 0.01, params, pt.step_inputs(None, k, 0.01))
+        pt.commit(part, k, state.t)
+    ev = part.evaluate(state.q, state.qd, state.u, state.pose, state.t)
+    motion = emb.aero.strip_motion(ev.kin, ev.beta, ev.h_acc0)
+    req = pt.LoadRequest(pt.LINEARIZE, 6, state.t + 0.01, 0.01, motion, ev.C_BG)
+    ans = server(req)
+    p0 = pt.pack_motion(motion)
+    d = np.random.default_rng(2).standard_normal(p0.shape) * np.maximum(np.abs(p0), 1.0) * 1e-5
+    d[:, :9] *= 0.1
+
+    def loads(p):
+        st, aev = pt.inflow_trial(emb.aero, server.committed, replace(req, motion=pt.unpack_motion(p)), params)
+        return np.concatenate([aev.strip_forces, aev.strip_moments], axis=1)
+
+    for cols in (slice(0, 9), slice(9, 12), slice(12, 15), slice(15, 18), slice(18, 21), slice(21, 24)):
+        dd = np.zeros_like(d)
+        dd[:, cols] = d[:, cols]
+        central = (loads(p0 + dd) - loads(p0 - dd)) / 2.0
+        assert np.max(np.abs(central)) > 0.0, cols  # every group moves the loads here, the position too
+        lin = np.einsum("kij,kj->ki", ans.jacobian, dd)
+        assert np.max(np.abs(lin - central)) < 1e-4 * np.max(np.abs(central)), cols
+
+
 def test_a_large_reported_linearization_error_tightens_the_guard():
     """The solver side halves its drift tolerance when the aero side reports a linearization error
     above error_tolerance, and asks for a linearization where the motion left the tighter guard."""
