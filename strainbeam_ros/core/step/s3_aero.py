@@ -492,25 +492,28 @@ def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, P_B, f
         _inflow_trial_strip(Ae, AI, j, m0[j], lam_b[j], lamd_b[j], a_b[j], coeffs, t, fr, up, fw, xb, L0[j], lam[j],
                             lamd[j], a[j], Sw, rw, rl, info, F, M, a1, a2, mw, k0)
         R = mw[0:3]
+        # each difference perturbs one entry of a copy and puts it back
+        for i in range(6):
+            kp[i] = k0[i]
         for q in range(6):
-            for i in range(6):
-                kp[i] = k0[i]
             hq = fd_step * max(abs(k0[q]), 1.0)
-            kp[q] += hq
+            kp[q] = k0[q] + hq
             _advance_strip(Ae, AI, j, R, kp, lam_b[j], lamd_b[j], a_b[j], coeffs, Lp, lp, ldp, ap, Sw, rw, rl, info,
                            F, M, a1, a2)
+            kp[q] = k0[q]
             for r in range(6):
                 dLk[r, q] = (Lp[r] - L0[j, r]) / hq
+        for k in range(24):
+            mp[k] = m0[j, k]
         for c in range(24):
             if c >= _MP and c < _MP + 3 and not moves:
                 for q in range(6):
                     dK[q, c] = 0.0
                 continue
-            for k in range(24):
-                mp[k] = m0[j, k]
             hc = fd_step * max(abs(m0[j, c]), 1.0)
-            mp[c] += hc
+            mp[c] = m0[j, c] + hc
             _unpack_motion(mp, mwp)
+            mp[c] = m0[j, c]
             _section_of(Ae, AI, j, mwp, t, fr, up, fw, xb, kp)
             for q in range(6):
                 dK[q, c] = (kp[q] - k0[q]) / hc
@@ -521,13 +524,14 @@ def inflow_linearization(Ae, AI, m0, lam_b, lamd_b, a_b, coeffs, t, C_BG, P_B, f
                     s += dLk[r, q] * dK[q, c]
                 J[j, r, c] = s
         # the frame's own part: lambda and kappa held, the loads' directions move
+        for k in range(3):
+            for i in range(3):
+                Rp[k, i] = R[k, i]
         for c in range(9):
-            for k in range(3):
-                for i in range(3):
-                    Rp[k, i] = R[k, i]
             hc = fd_step * max(abs(m0[j, _MR + c]), 1.0)
-            Rp[c // 3, c % 3] += hc
+            Rp[c // 3, c % 3] = R[c // 3, c % 3] + hc
             _section_loads(Ae, AI, j, Rp, k0, lam[j], F, M, info, a1, a2)
+            Rp[c // 3, c % 3] = R[c // 3, c % 3]
             for i in range(3):
                 J[j, i, _MR + c] += (F[i] - L0[j, i]) / hc
                 J[j, 3 + i, _MR + c] += (M[i] - L0[j, 3 + i]) / hc
